@@ -1,0 +1,96 @@
+#pragma once
+/// \file The process image <-> HAL backend exchange, once per scan, and the safe state.
+///
+/// Binding (at construction): every BOOL symbol of the I area is looked up as
+/// backend.digital_input(name), every AIW symbol as analog_input, every BOOL Q symbol as
+/// digital_output, every AQW symbol as analog_output. Byte/word symbols in I/Q are views of
+/// the bound bits and are not bound themselves.
+///
+/// Safe state (latched until leave_safe_state()): every output gets its Symbol::safe_value at
+/// each write, whatever the program or a force says; each axis gets stop(decel) once on
+/// entry, and motion commands (move_*, home) through axis() are dropped while safe.
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "firmware/process_image.hpp"
+#include "hal/backend.hpp"
+
+namespace rowfeed::firmware {
+
+class GuardedAxis;
+
+class IoBinding {
+ public:
+  /// Throws hal::ConfigError naming every symbol and axis the backend lacks.
+  IoBinding(hal::Backend& backend, ProcessImage& image, std::vector<std::string> axes);
+  ~IoBinding();
+  IoBinding(const IoBinding&) = delete;
+  IoBinding& operator=(const IoBinding&) = delete;
+
+  /// backend.read(now, period), then HAL -> I and AIW (forced addresses keep their values).
+  void read(Duration now, Duration period);
+  /// Q and AQW -> HAL (forces win; in the safe state every output its safe value), then
+  /// backend.write(now, period).
+  void write(Duration now, Duration period);
+
+  /// The axis as the program drives it (guarded: motion is dropped in the safe state).
+  /// Throws hal::ConfigError when `name` was not bound.
+  hal::PulseAxis& axis(std::string_view name);
+  const std::vector<std::string>& axis_names() const { return axis_names_; }
+
+  /// Deceleration for the safe-state stop, mm/s². Default 2000: the ramp seed 001 §2.1 sizes
+  /// the spreading drive for (about 495 mm/s reached in 0.25 s), so it is within what the
+  /// axes are built for. Throws hal::ConfigError when not > 0 or the axis is unknown.
+  void set_stop_decel(double decel_mm_s2);
+  void set_stop_decel(std::string_view axis, double decel_mm_s2);
+  static constexpr double kDefaultStopDecelMmS2 = 2000.0;
+
+  void enter_safe_state();  ///< latched; stops every axis (once per entry)
+  void leave_safe_state();
+  bool in_safe_state() const { return safe_; }
+
+  hal::Status backend_status() const { return backend_.status(); }
+  /// The operator's fault reset of the backend: deactivate() then activate() when it is in
+  /// error (status.hpp: the only way out of `error`). Returns the status after.
+  hal::Status reset_backend();
+
+  hal::Backend& backend() { return backend_; }
+  ProcessImage& image() { return image_; }
+
+ private:
+  struct DigitalIn {
+    hal::Address address;
+    hal::DigitalInput* device;
+  };
+  struct AnalogIn {
+    hal::Address address;
+    hal::AnalogInput* device;
+  };
+  struct DigitalOut {
+    hal::Address address;
+    hal::DigitalOutput* device;
+    bool safe;
+  };
+  struct AnalogOut {
+    hal::Address address;
+    hal::DataType type;
+    hal::AnalogOutput* device;
+    double safe;
+  };
+
+  GuardedAxis* find_axis(std::string_view name);
+
+  hal::Backend& backend_;
+  ProcessImage& image_;
+  std::vector<DigitalIn> digital_in_;
+  std::vector<AnalogIn> analog_in_;
+  std::vector<DigitalOut> digital_out_;
+  std::vector<AnalogOut> analog_out_;
+  std::vector<std::string> axis_names_;
+  std::vector<std::unique_ptr<GuardedAxis>> axes_;
+  bool safe_ = false;
+};
+
+}  // namespace rowfeed::firmware

@@ -1,0 +1,547 @@
+#include "hal/sim/sim_backend.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <utility>
+
+#include "hal/config_error.hpp"
+#include "sim_backend_detail.hpp"
+
+namespace rowfeed::hal::sim {
+
+// ---- the plant's signals ------------------------------------------------------------------
+
+namespace {
+
+struct SensorSignal {
+  const char* name;
+  bool plant::Sensors::*field;
+};
+constexpr SensorSignal kSensors[] = {
+    {"h_home", &plant::Sensors::h_home},
+    {"h_end", &plant::Sensors::h_end},
+    {"v_home", &plant::Sensors::v_home},
+    {"v_low", &plant::Sensors::v_low},
+    {"rod_retracted", &plant::Sensors::rod_retracted},
+    {"rod_extended", &plant::Sensors::rod_extended},
+    {"spread_gathered", &plant::Sensors::spread_gathered},
+    {"spread_open", &plant::Sensors::spread_open},
+    {"tray_present", &plant::Sensors::tray_present},
+    {"tray_indexed", &plant::Sensors::tray_indexed},
+};
+
+struct PanelSignal {
+  const char* name;
+  bool Panel::*field;
+};
+constexpr PanelSignal kPanelButtons[] = {
+    {"panel.start", &Panel::start},
+    {"panel.stop", &Panel::stop},
+    {"panel.estop_ok", &Panel::estop_ok},
+    {"panel.reset", &Panel::reset},
+};
+constexpr PanelSignal kPanelLamps[] = {
+    {"panel.lamp_run", &Panel::lamp_run},
+    {"panel.lamp_fault", &Panel::lamp_fault},
+};
+
+struct AnalogSignal {
+  const char* name;
+  double plant::Sensors::*field;
+  const char* unit;
+};
+constexpr AnalogSignal kAnalogSensors[] = {
+    {"rod_pot_mm", &plant::Sensors::rod_pot_mm, "mm"},
+};
+
+struct CommandSignal {
+  const char* name;
+  bool plant::MachineCommands::*field;
+};
+constexpr CommandSignal kCommands[] = {
+    {"rod_extend", &plant::MachineCommands::rod_extend},
+    {"rod_retract", &plant::MachineCommands::rod_retract},
+    {"drives_enabled", &plant::MachineCommands::drives_enabled},
+    {"tray_advance", &plant::MachineCommands::tray_advance},
+};
+
+struct AxisSignal {
+  const char* name;
+  std::int64_t plant::MachineCommands::*steps;
+  double (plant::MachineParams::*steps_per_mm)() const;
+};
+constexpr AxisSignal kAxes[] = {
+    {"horizontal", &plant::MachineCommands::horizontal_steps,
+     &plant::MachineParams::horizontal_steps_per_mm},
+    {"vertical", &plant::MachineCommands::vertical_steps,
+     &plant::MachineParams::vertical_steps_per_mm},
+    {"spread", &plant::MachineCommands::spread_steps, &plant::MachineParams::spread_steps_per_mm},
+};
+
+constexpr const char* kConstFalse = "const.false";
+constexpr const char* kConstTrue = "const.true";
+constexpr const char* kNone = "none";
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+const char* area_letter(Area a) {
+  switch (a) {
+    case Area::input: return "I";
+    case Area::output: return "Q";
+    case Area::marker: return "M";
+    case Area::variable: return "V";
+    case Area::analog_input: return "AI";
+    case Area::analog_output: return "AQ";
+  }
+  return "?";
+}
+
+}  // namespace
+
+SignalNames SimBackend::signal_names() {
+  SignalNames n;
+  for (const auto& s : kSensors) n.inputs.emplace_back(s.name);
+  for (const auto& s : kPanelButtons) n.inputs.emplace_back(s.name);
+  n.inputs.emplace_back(kConstFalse);
+  n.inputs.emplace_back(kConstTrue);
+  for (const auto& s : kAnalogSensors) n.analog_inputs.emplace_back(s.name);
+  for (const auto& s : kCommands) n.outputs.emplace_back(s.name);
+  for (const auto& s : kPanelLamps) n.outputs.emplace_back(s.name);
+  n.outputs.emplace_back(kNone);
+  n.analog_outputs.emplace_back(kNone);
+  for (const auto& s : kAxes) n.axes.emplace_back(s.name);
+  return n;
+}
+
+// ---- construction and configuration -------------------------------------------------------
+
+SimBackend::SimBackend(const hal::SymbolTable& symbols, const nlohmann::json& sim_config,
+                       plant::Machine::Params machine_params, int tray_cells, int trays,
+                       std::uint64_t seed, Duration substep, std::string origin)
+    : symbols_(symbols),
+      config_(sim_config),
+      origin_(std::move(origin)),
+      substep_(substep),
+      machine_(std::move(machine_params), tray_cells, trays, seed) {}
+
+SimBackend::~SimBackend() = default;
+
+namespace {
+[[noreturn]] void config_fail(const std::string& origin, const std::string& key,
+                              const std::string& what) {
+  throw ConfigError(origin + ": " + key + ": " + what);
+}
+}  // namespace
+
+void SimBackend::configure() {
+  const auto fail = [this](const std::string& key, const std::string& what) {
+    config_fail(origin_, key, what);
+  };
+  const SignalNames names = signal_names();
+  if (!(substep_ > Duration::zero())) fail("substep", "must be > 0");
+  if (!config_.is_object()) fail("(top)", "expected an object with inputs, outputs, axes");
+  static const std::set<std::string> kKeys{"inputs", "analog_inputs", "outputs",
+                                           "analog_outputs", "axes", "max_pulse_rate_hz"};
+  // Keys starting with '_' are comments.
+  for (const auto& [k, v] : config_.items()) {
+    if (!kKeys.count(k) && k.rfind('_', 0) != 0)
+      fail(k, "unknown key; expected inputs, analog_inputs, outputs, analog_outputs, axes, "
+              "max_pulse_rate_hz");
+  }
+  const auto section = [&](const char* key) -> const nlohmann::json* {
+    auto it = config_.find(key);
+    if (it == config_.end()) return nullptr;
+    if (!it->is_object()) fail(key, "expected an object {\"SYMBOL\": \"plant signal\", ...}");
+    return &*it;
+  };
+  // A mapped symbol: must exist, sit in `area`, and the value must be a string.
+  const auto symbol_for = [&](const std::string& key, const std::string& name,
+                              const nlohmann::json& v, Area area) -> const Symbol& {
+    const Symbol* s = symbols_.find(name);
+    if (!s) {
+      std::string near = join(symbols_.nearest(name));
+      fail(key, "no symbol '" + name + "' in the symbol table" +
+                    (near.empty() ? std::string{} : "; nearest: " + near));
+    }
+    if (s->address.area != area)
+      fail(key, "symbol " + name + " is at " + s->address.str() + ", not in the " +
+                    area_letter(area) + " area");
+    if (!v.is_string()) fail(key, "expected a plant signal name (string)");
+    return *s;
+  };
+  const auto unknown_signal = [&](const std::string& key, const std::string& sig,
+                                  const char* kind, const std::vector<std::string>& known) {
+    fail(key, "unknown plant signal '" + sig + "'; " + kind + " are: " + join(known));
+  };
+
+  std::set<std::string> mapped;
+  if (const auto* sec = section("inputs")) {
+    for (const auto& [name, v] : sec->items()) {
+      const std::string key = "inputs." + name;
+      const Symbol& s = symbol_for(key, name, v, Area::input);
+      if (s.type != DataType::BOOL) fail(key, "symbol " + name + " must be BOOL");
+      const std::string sig = v.get<std::string>();
+      auto p = std::make_unique<InputPoint>();
+      p->symbol = name;
+      p->source.name = sig;
+      bool found = false;
+      for (const auto& ss : kSensors)
+        if (sig == ss.name) {
+          p->source.kind = Source::Kind::sensor;
+          p->source.sensor = ss.field;
+          found = true;
+        }
+      for (const auto& ps : kPanelButtons)
+        if (sig == ps.name) {
+          p->source.kind = Source::Kind::panel;
+          p->source.panel = ps.field;
+          found = true;
+        }
+      if (sig == kConstFalse || sig == kConstTrue) {
+        p->source.kind = Source::Kind::constant;
+        p->source.constant = sig == kConstTrue;
+        found = true;
+      }
+      if (!found) unknown_signal(key, sig, "inputs", names.inputs);
+      mapped.insert(name);
+      inputs_.push_back(std::move(p));
+    }
+  }
+  if (const auto* sec = section("analog_inputs")) {
+    for (const auto& [name, v] : sec->items()) {
+      const std::string key = "analog_inputs." + name;
+      const Symbol& s = symbol_for(key, name, v, Area::analog_input);
+      const std::string sig = v.get<std::string>();
+      const AnalogSignal* as = nullptr;
+      for (const auto& x : kAnalogSensors)
+        if (sig == x.name) as = &x;
+      if (!as) unknown_signal(key, sig, "analog inputs", names.analog_inputs);
+      if (!s.unit.empty() && s.unit != as->unit)
+        fail(key, "symbol " + name + " is in " + s.unit + " but " + sig + " is in " + as->unit);
+      auto p = std::make_unique<AnalogInputPoint>();
+      p->symbol = name;
+      p->signal = sig;
+      p->field = as->field;
+      mapped.insert(name);
+      analog_inputs_.push_back(std::move(p));
+    }
+  }
+  std::map<std::string, std::string> driven;  // plant signal -> symbol
+  if (const auto* sec = section("outputs")) {
+    for (const auto& [name, v] : sec->items()) {
+      const std::string key = "outputs." + name;
+      const Symbol& s = symbol_for(key, name, v, Area::output);
+      if (s.type != DataType::BOOL) fail(key, "symbol " + name + " must be BOOL");
+      const std::string sig = v.get<std::string>();
+      auto p = std::make_unique<OutputPoint>();
+      p->symbol = name;
+      p->safe = s.safe_value != 0.0;
+      p->sink.name = sig;
+      bool found = sig == kNone;
+      for (const auto& cs : kCommands)
+        if (sig == cs.name) {
+          p->sink.kind = Sink::Kind::command;
+          p->sink.command = cs.field;
+          found = true;
+        }
+      for (const auto& ps : kPanelLamps)
+        if (sig == ps.name) {
+          p->sink.kind = Sink::Kind::panel;
+          p->sink.panel = ps.field;
+          found = true;
+        }
+      if (!found) unknown_signal(key, sig, "outputs", names.outputs);
+      if (sig != kNone) {
+        auto [it, fresh] = driven.emplace(sig, name);
+        if (!fresh) fail(key, "plant signal '" + sig + "' is already driven by " + it->second);
+      }
+      p->requested = p->delivered = p->safe;
+      mapped.insert(name);
+      outputs_.push_back(std::move(p));
+    }
+  }
+  if (const auto* sec = section("analog_outputs")) {
+    for (const auto& [name, v] : sec->items()) {
+      const std::string key = "analog_outputs." + name;
+      const Symbol& s = symbol_for(key, name, v, Area::analog_output);
+      if (v.get<std::string>() != kNone)
+        unknown_signal(key, v.get<std::string>(), "analog outputs", names.analog_outputs);
+      auto p = std::make_unique<AnalogOutputPoint>();
+      p->symbol = name;
+      p->safe = p->requested = p->delivered = s.safe_value;
+      mapped.insert(name);
+      analog_outputs_.push_back(std::move(p));
+    }
+  }
+  // Every I / Q / AI / AQ symbol needs a wire in simulation.
+  const std::pair<Area, const char*> areas[] = {{Area::input, "inputs"},
+                                                {Area::output, "outputs"},
+                                                {Area::analog_input, "analog_inputs"},
+                                                {Area::analog_output, "analog_outputs"}};
+  for (const auto& [area, key] : areas) {
+    for (const Symbol* s : symbols_.in_area(area)) {
+      if (!mapped.count(s->name))
+        fail(std::string(key) + "." + s->name,
+             "symbol " + s->name + " (" + s->address.str() + ") has no entry; map it to a plant "
+             "signal (" + (area == Area::input ? "or const.false" : "or none") + ")");
+    }
+  }
+
+  if (auto it = config_.find("max_pulse_rate_hz"); it != config_.end()) {
+    if (!it->is_number() || !(it->get<double>() > 0.0))
+      fail("max_pulse_rate_hz", "expected a number > 0 (Hz)");
+    max_pulse_rate_hz_ = it->get<double>();
+  }
+
+  auto ax = config_.find("axes");
+  if (ax != config_.end()) {
+    if (!ax->is_object()) fail("axes", "expected an object {\"AXIS\": {\"plant\": ...}, ...}");
+    std::map<std::string, std::string> used;  // plant axis -> config axis
+    for (const auto& [name, v] : ax->items()) {
+      if (name.rfind('_', 0) == 0) continue;
+      const std::string key = "axes." + name;
+      if (!v.is_object()) fail(key, "expected an object with plant, max_speed_mm_s, "
+                                    "max_accel_mm_s2, reference");
+      static const std::set<std::string> kAxisKeys{"plant", "max_speed_mm_s", "max_accel_mm_s2",
+                                                   "reference"};
+      for (const auto& [k, x] : v.items()) {
+        (void)x;
+        if (!kAxisKeys.count(k) && k.rfind('_', 0) != 0)
+          fail(key + "." + k, "unknown key; expected plant, max_speed_mm_s, max_accel_mm_s2, "
+                              "reference");
+      }
+      auto pl = v.find("plant");
+      if (pl == v.end() || !pl->is_string()) fail(key + ".plant", "expected a plant axis name");
+      const std::string plant_axis = pl->get<std::string>();
+      const AxisSignal* as = nullptr;
+      for (const auto& x : kAxes)
+        if (plant_axis == x.name) as = &x;
+      if (!as) unknown_signal(key + ".plant", plant_axis, "axes", names.axes);
+      auto [it, fresh] = used.emplace(plant_axis, name);
+      if (!fresh) fail(key + ".plant", "plant axis '" + plant_axis + "' is already axis " + it->second);
+      const auto positive = [&](const char* k) {
+        auto x = v.find(k);
+        if (x == v.end() || !x->is_number() || !(x->get<double>() > 0.0))
+          fail(key + "." + k, "expected a number > 0");
+        return x->get<double>();
+      };
+      AxisLimits lim;
+      lim.max_speed_mm_s = positive("max_speed_mm_s");
+      lim.max_accel_mm_s2 = positive("max_accel_mm_s2");
+      lim.pulses_per_mm = (machine_.params().*(as->steps_per_mm))();
+      if (!(lim.pulses_per_mm > 0.0) || !std::isfinite(lim.pulses_per_mm))
+        fail(key + ".plant", "the machine's steps per mm for '" + plant_axis + "' is not > 0");
+      if (lim.max_speed_mm_s * lim.pulses_per_mm > max_pulse_rate_hz_)
+        fail(key + ".max_speed_mm_s",
+             std::to_string(lim.max_speed_mm_s) + " mm/s at " + std::to_string(lim.pulses_per_mm) +
+                 " pulses/mm exceeds max_pulse_rate_hz " + std::to_string(max_pulse_rate_hz_));
+      auto a = std::make_unique<Axis>(name, lim);
+      a->plant_axis = plant_axis;
+      a->steps = as->steps;
+      if (auto r = v.find("reference"); r != v.end()) {
+        if (!r->is_string()) fail(key + ".reference", "expected a sensor name");
+        const std::string ref = r->get<std::string>();
+        std::vector<std::string> sensors;
+        for (const auto& ss : kSensors) {
+          sensors.emplace_back(ss.name);
+          if (ref == ss.name) a->reference = ss.field;
+        }
+        if (!a->reference) unknown_signal(key + ".reference", ref, "sensors", sensors);
+        for (const auto& ip : inputs_)
+          if (ip->source.kind == Source::Kind::sensor && ip->source.sensor == a->reference)
+            a->reference_holds.push_back(ip.get());
+      }
+      a->latched = a->gen.status();
+      axes_.push_back(std::move(a));
+    }
+  }
+}
+
+Status SimBackend::init() {
+  if (configured_) return status_;
+  try {
+    configure();
+  } catch (const ConfigError& e) {
+    inputs_.clear();
+    analog_inputs_.clear();
+    outputs_.clear();
+    analog_outputs_.clear();
+    axes_.clear();
+    status_ = Status::bad(ErrorKind::config, e.what());
+    return status_;
+  }
+  configured_ = true;
+  deliver_outputs(true);
+  status_ = Status::good(State::inactive);
+  return status_;
+}
+
+Status SimBackend::activate() {
+  if (!configured_) {
+    if (status_.state == State::error) return status_;
+    return Status{status_.state, ErrorKind::config, "activate() needs a successful init()"};
+  }
+  if (status_.state == State::error) return status_;  // deactivate() first: a fault reset
+  status_ = Status::good(State::active);
+  return status_;
+}
+
+Status SimBackend::deactivate() {
+  if (!configured_) return status_;
+  for (auto& o : outputs_) o->requested = o->safe;
+  for (auto& o : analog_outputs_) o->requested = o->safe;
+  deliver_outputs(true);
+  stop_axes();
+  status_ = Status::good(State::inactive);
+  return status_;
+}
+
+Status SimBackend::status() const { return status_; }
+
+void SimBackend::fail(ErrorKind kind, std::string why) {
+  if (!configured_) return;
+  deliver_outputs(true);
+  stop_axes();
+  status_ = Status::bad(kind, std::move(why));
+}
+
+void SimBackend::stop_axes() {
+  for (auto& a : axes_) {
+    a->queue.clear();
+    a->gen.stop(t_, a->gen.limits().max_accel_mm_s2);
+  }
+}
+
+// ---- the scan -----------------------------------------------------------------------------
+
+bool SimBackend::read_source(const Source& s) const {
+  switch (s.kind) {
+    case Source::Kind::sensor: return machine_.state().sensors.*(s.sensor);
+    case Source::Kind::panel: return panel_.*(s.panel);
+    case Source::Kind::constant: return s.constant;
+  }
+  return false;
+}
+
+bool SimBackend::reference_of(const Axis& a) const {
+  if (!a.reference) return false;
+  for (const InputPoint* ip : a.reference_holds)
+    if (ip->hold) return *ip->hold;
+  return machine_.state().sensors.*(a.reference);
+}
+
+void SimBackend::read(Duration /*now*/, Duration /*period*/) {
+  if (!configured_ || status_.state == State::error) return;
+  const plant::Sensors& sens = machine_.state().sensors;
+  for (auto& i : inputs_) i->latched = i->hold ? *i->hold : read_source(i->source);
+  for (auto& i : analog_inputs_) i->latched = i->hold ? *i->hold : sens.*(i->field);
+  for (auto& a : axes_) a->latched = a->gen.status();
+}
+
+void SimBackend::deliver_outputs(bool safe) {
+  for (auto& o : outputs_) {
+    o->delivered = safe ? o->safe : o->requested;
+    switch (o->sink.kind) {
+      case Sink::Kind::command: cmd_.*(o->sink.command) = o->delivered; break;
+      case Sink::Kind::panel: panel_.*(o->sink.panel) = o->delivered; break;
+      case Sink::Kind::none: break;
+    }
+  }
+  for (auto& o : analog_outputs_) o->delivered = safe ? o->safe : o->requested;
+}
+
+void SimBackend::write(Duration now, Duration period) {
+  if (!configured_) return;
+  const bool active = status_.state == State::active;
+  deliver_outputs(!active);
+  for (auto& a : axes_) {
+    if (active) a->apply(t_);
+    else a->queue.clear();
+  }
+  if (period <= Duration::zero()) return;
+  const Duration end = std::max(t_, now) + period;
+  while (t_ < end) {
+    const Duration dt = std::min(substep_, end - t_);
+    t_ += dt;
+    for (auto& a : axes_) cmd_.*(a->steps) = a->gen.advance_to(t_);
+    machine_.step(to_seconds(dt), cmd_);
+    ++substeps_;
+    if (observer_) observer_(machine_, to_seconds(dt));
+    for (auto& a : axes_)
+      if (a->gen.seeking()) a->gen.reference(t_, reference_of(*a));
+  }
+}
+
+// ---- lookups ------------------------------------------------------------------------------
+
+namespace {
+template <class P>
+P* find_point(const std::vector<std::unique_ptr<P>>& v, std::string_view symbol) {
+  for (const auto& p : v)
+    if (p->symbol == symbol) return p.get();
+  return nullptr;
+}
+}  // namespace
+
+DigitalInput* SimBackend::digital_input(std::string_view symbol) {
+  return find_point(inputs_, symbol);
+}
+DigitalOutput* SimBackend::digital_output(std::string_view symbol) {
+  return find_point(outputs_, symbol);
+}
+AnalogInput* SimBackend::analog_input(std::string_view symbol) {
+  return find_point(analog_inputs_, symbol);
+}
+AnalogOutput* SimBackend::analog_output(std::string_view symbol) {
+  return find_point(analog_outputs_, symbol);
+}
+PulseAxis* SimBackend::pulse_axis(std::string_view axis) {
+  for (const auto& a : axes_)
+    if (a->name == axis) return a.get();
+  return nullptr;
+}
+const PulseGenerator* SimBackend::generator(std::string_view axis) const {
+  for (const auto& a : axes_)
+    if (a->name == axis) return &a->gen;
+  return nullptr;
+}
+
+void SimBackend::unknown(std::string_view what, std::string_view name) const {
+  std::string msg = "sim backdoor: no " + std::string(what) + " '" + std::string(name) + "'";
+  if (!configured_) msg += " (the backend is not initialised)";
+  const std::string near = join(symbols_.nearest(name));
+  if (!near.empty()) msg += "; nearest symbols: " + near;
+  throw ConfigError(msg);
+}
+
+SimBackend::InputPoint& SimBackend::input_point(std::string_view symbol) const {
+  if (auto* p = find_point(inputs_, symbol)) return *p;
+  unknown("digital input", symbol);
+}
+SimBackend::AnalogInputPoint& SimBackend::analog_input_point(std::string_view symbol) const {
+  if (auto* p = find_point(analog_inputs_, symbol)) return *p;
+  unknown("analog input", symbol);
+}
+SimBackend::OutputPoint& SimBackend::output_point(std::string_view symbol) const {
+  if (auto* p = find_point(outputs_, symbol)) return *p;
+  unknown("digital output", symbol);
+}
+SimBackend::AnalogOutputPoint& SimBackend::analog_output_point(std::string_view symbol) const {
+  if (auto* p = find_point(analog_outputs_, symbol)) return *p;
+  unknown("analog output", symbol);
+}
+
+bool* SimBackend::panel_button(std::string_view name) {
+  for (const auto& b : kPanelButtons) {
+    const std::string_view full = b.name;
+    if (name == full || name == full.substr(6)) return &(panel_.*(b.field));
+  }
+  return nullptr;
+}
+
+}  // namespace rowfeed::hal::sim

@@ -1,0 +1,89 @@
+#pragma once
+/// \file Timing-belt linear module driven by a stepper: the belt is a spring-damper between
+/// the pulley's pitch circle and the carriage; Coulomb + viscous friction, a resisting load
+/// force, gravity for a vertical axis, hard end stops. DriveAxis = Stepper + BeltAxis.
+#include <cstdint>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "plant/fault.hpp"
+#include "plant/stepper.hpp"
+
+namespace rowfeed::plant {
+
+struct BeltAxisParams {
+  double pulley_diameter_mm = 45.48;        // seed 001 §2.1 (spreading drive pulley)
+  double pulley_inertia_kg_m2 = 3.4e-5;     // Al pulley 45.48 mm x 30 mm (assumption)
+  double belt_stiffness_n_per_m = 4.0e5;    // 700L100: EA ~ 2e5 N (glass cord, 25.4 mm wide) over ~0.5 m span (assumption)
+  double belt_damping_n_s_per_m = 300.0;    // belt + carriage structural damping (assumption)
+  double carriage_mass_kg = 3.0;            // carriage + payload (assumption)
+  double coulomb_friction_n = 2.0;          // guide rail (assumption)
+  double viscous_friction_n_s_per_m = 5.0;  // guide rail (assumption)
+  double load_force_n = 20.0;               // resisting belt pull, measured <= 20 N (seed 001 §2.1)
+  double gravity_fraction = 0.0;            // 1 = vertical axis, + direction down (payload weight)
+  double min_mm = -5.0;                     ///< hard end stop, low side
+  double max_mm = 400.0;                    ///< hard end stop, high side
+  bool brake_when_disabled = false;         // vertical: holding brake while the driver is off (assumption)
+
+  static BeltAxisParams from_json(const nlohmann::json& j, const std::string& where);
+  /// Same, with the keys absent from j taken from base.
+  static BeltAxisParams from_json(const nlohmann::json& j, const std::string& where, const BeltAxisParams& base);
+  double pulley_radius_m() const { return pulley_diameter_mm * 0.5e-3; }
+};
+
+struct DriveAxisParams {
+  StepperParams motor;
+  BeltAxisParams belt;
+  /// {"motor": {...}, "belt": {...}}; throws hal::ConfigError naming where.key.
+  static DriveAxisParams from_json(const nlohmann::json& j, const std::string& where);
+  /// Same, with the keys absent from j taken from base.
+  static DriveAxisParams from_json(const nlohmann::json& j, const std::string& where, const DriveAxisParams& base);
+  /// Commanded microsteps per mm of carriage travel: microsteps/rev / (pi * d).
+  double steps_per_mm() const;
+};
+
+struct DriveAxisInputs {
+  std::int64_t commanded_microsteps = 0;  ///< cumulative, from the pulse train
+  bool enabled = false;
+  double external_force_n = 0.0;          ///< extra force on the carriage, + direction
+};
+
+struct DriveAxisState {
+  double position_mm = 0.0;      ///< carriage
+  double speed_mm_s = 0.0;
+  double commanded_mm = 0.0;     ///< commanded microsteps / steps_per_mm (+ initial position)
+  std::int64_t lost_steps = 0;   ///< full steps, commanded - real
+  bool at_hard_stop = false;
+  double belt_force_n = 0.0;     ///< tension pulling the carriage in +
+  StepperState motor;
+};
+
+class DriveAxis {
+ public:
+  using Params = DriveAxisParams;
+  /// Carriage and rotor start at rest at initial_mm, commanded count 0 <-> initial_mm.
+  DriveAxis(Params p, double initial_mm = 0.0);
+  const DriveAxisState& step(double dt_s, const DriveAxisInputs& in);
+  const DriveAxisState& state() const { return state_; }
+  const Params& params() const { return p_; }
+  double steps_per_mm() const { return steps_per_mm_; }
+  /// jammed: the carriage is held where it is; slow: the drive follows 30 % of the pulses.
+  void set_fault(ActiveFault f) { fault_ = f; }
+  /// Simulated time used to activate the fault (the Machine sets it each sub-step).
+  void set_time(double t_s) { t_s_ = t_s; }
+  /// Change the hard stops (spread: depends on the tray's claw count).
+  void set_travel(double min_mm, double max_mm);
+
+ private:
+  Params p_;
+  Stepper motor_;
+  DriveAxisState state_;
+  double steps_per_mm_;
+  double initial_mm_;
+  double x_m_ = 0.0, v_m_s_ = 0.0;  // carriage
+  ActiveFault fault_;
+  double t_s_ = 0.0;
+};
+
+}  // namespace rowfeed::plant

@@ -1,0 +1,69 @@
+#pragma once
+/// \file Limit switches and proximity sensors: an actuation point on a position, a direction,
+/// hysteresis, deterministic contact bounce, NO/NC wiring and sensor faults.
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "plant/fault.hpp"
+
+namespace rowfeed::plant {
+
+/// splitmix64: the plant's only random source, seeded explicitly.
+class SplitMix64 {
+ public:
+  explicit SplitMix64(std::uint64_t seed) : s_(seed) {}
+  std::uint64_t next();
+  /// Uniform in [0, 1), 53 bits.
+  double uniform();
+ private:
+  std::uint64_t s_;
+};
+
+struct SwitchParams {
+  enum class Closes { at_or_below, at_or_above };
+  double actuation_mm = 0.0;    ///< position where the contact makes
+  Closes closes = Closes::at_or_below;
+  double hysteresis_mm = 0.5;   ///< releases this far back from the actuation point
+  bool normally_closed = false; ///< NC wiring: the PLC input reads true while NOT actuated
+  int bounce_toggles = 4;       ///< chatter toggles after each change; the contact then rests in the new state
+  double bounce_time_s = 0.002; ///< the burst spans up to this time
+  static SwitchParams from_json(const nlohmann::json& j, const std::string& where);
+  /// Same, with the keys absent from j taken from base.
+  static SwitchParams from_json(const nlohmann::json& j, const std::string& where, const SwitchParams& base);
+};
+
+class Switch {
+ public:
+  using Params = SwitchParams;
+  static constexpr int kMaxToggles = 16;
+  Switch(Params p, std::uint64_t seed);
+  /// Update with the actuating position at simulated time t_s; returns signal().
+  bool step(double t_s, double position_mm);
+  /// Mechanical state (hysteresis applied, before bounce, wiring and faults).
+  bool actuated() const { return actuated_; }
+  /// Contact closed now (bounce applied; NO: closed when actuated).
+  bool contact_closed() const { return contact_; }
+  /// What the PLC input reads (wiring and faults applied).
+  bool signal() const { return signal_; }
+  void set_fault(ActiveFault f) { fault_ = f; }
+  const Params& params() const { return p_; }
+  void set_actuation_mm(double mm) { p_.actuation_mm = mm; }
+  /// Initialise without bounce (machine start-up).
+  void reset(double t_s, double position_mm);
+
+ private:
+  void start_bounce(double t_s);
+  bool electrical(bool contact) const;
+  Params p_;
+  SplitMix64 rng_;
+  ActiveFault fault_;
+  bool actuated_ = false, contact_ = false, signal_ = false;
+  std::array<double, kMaxToggles> toggle_at_s_{};
+  int toggles_left_ = 0, next_toggle_ = 0;
+  double t_s_ = 0.0;
+};
+
+}  // namespace rowfeed::plant

@@ -1,0 +1,132 @@
+#include "plant/belt_axis.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "json_util.hpp"
+
+namespace rowfeed::plant {
+
+namespace {
+constexpr double kG = 9.80665;  // m/s^2
+constexpr double kSlowFraction = 0.3;
+}  // namespace
+
+BeltAxisParams BeltAxisParams::from_json(const nlohmann::json& j, const std::string& where) {
+  return from_json(j, where, BeltAxisParams{});
+}
+
+BeltAxisParams BeltAxisParams::from_json(const nlohmann::json& j, const std::string& where,
+                                         const BeltAxisParams& base) {
+  detail::check_keys(j, where, {"pulley_diameter_mm", "pulley_inertia_kg_m2", "belt_stiffness_n_per_m",
+                                "belt_damping_n_s_per_m", "carriage_mass_kg", "coulomb_friction_n",
+                                "viscous_friction_n_s_per_m", "load_force_n", "gravity_fraction", "min_mm",
+                                "max_mm", "brake_when_disabled"});
+  BeltAxisParams p = base;
+  detail::read(j, where, "pulley_diameter_mm", p.pulley_diameter_mm, 1.0, 1000.0);
+  detail::read(j, where, "pulley_inertia_kg_m2", p.pulley_inertia_kg_m2, 0.0, 10.0);
+  detail::read(j, where, "belt_stiffness_n_per_m", p.belt_stiffness_n_per_m, 1.0, 1e9);
+  detail::read(j, where, "belt_damping_n_s_per_m", p.belt_damping_n_s_per_m, 0.0, 1e6);
+  detail::read(j, where, "carriage_mass_kg", p.carriage_mass_kg, 1e-3, 1000.0);
+  detail::read(j, where, "coulomb_friction_n", p.coulomb_friction_n, 0.0, 1e5);
+  detail::read(j, where, "viscous_friction_n_s_per_m", p.viscous_friction_n_s_per_m, 0.0, 1e6);
+  detail::read(j, where, "load_force_n", p.load_force_n, 0.0, 1e5);
+  detail::read(j, where, "gravity_fraction", p.gravity_fraction, -1.0, 1.0);
+  detail::read(j, where, "min_mm", p.min_mm);
+  detail::read(j, where, "max_mm", p.max_mm);
+  detail::read(j, where, "brake_when_disabled", p.brake_when_disabled);
+  if (p.max_mm <= p.min_mm) throw hal::ConfigError(detail::key_path(where, "max_mm") + ": expected > min_mm");
+  return p;
+}
+
+DriveAxisParams DriveAxisParams::from_json(const nlohmann::json& j, const std::string& where) {
+  return from_json(j, where, DriveAxisParams{});
+}
+
+DriveAxisParams DriveAxisParams::from_json(const nlohmann::json& j, const std::string& where,
+                                           const DriveAxisParams& base) {
+  detail::check_keys(j, where, {"motor", "belt"});
+  DriveAxisParams p = base;
+  if (auto m = detail::sub(j, where, "motor"))
+    p.motor = StepperParams::from_json(*m, detail::key_path(where, "motor"), base.motor);
+  if (auto b = detail::sub(j, where, "belt"))
+    p.belt = BeltAxisParams::from_json(*b, detail::key_path(where, "belt"), base.belt);
+  return p;
+}
+
+double DriveAxisParams::steps_per_mm() const {
+  return motor.microsteps_per_rev() / (std::numbers::pi * belt.pulley_diameter_mm);
+}
+
+DriveAxis::DriveAxis(Params p, double initial_mm)
+    : p_(p), motor_(p.motor), steps_per_mm_(p.steps_per_mm()), initial_mm_(initial_mm), x_m_(initial_mm * 1e-3) {
+  state_.position_mm = initial_mm;
+  state_.commanded_mm = initial_mm;
+}
+
+void DriveAxis::set_travel(double min_mm, double max_mm) {
+  p_.belt.min_mm = min_mm;
+  p_.belt.max_mm = std::max(max_mm, min_mm);
+}
+
+const DriveAxisState& DriveAxis::step(double dt_s, const DriveAxisInputs& in) {
+  const BeltAxisParams& b = p_.belt;
+  const double r = b.pulley_radius_m();
+  const bool faulted = fault_.active(t_s_);
+  motor_.set_pulse_fraction(faulted && fault_.kind == FaultKind::slow ? kSlowFraction : 1.0);
+
+  // Belt tension from the pulley's pitch-line travel vs the carriage (unstretched at start).
+  const StepperState& m0 = motor_.state();
+  const double stretch_m = m0.angle_rad * r - (x_m_ - initial_mm_ * 1e-3);
+  const double force_n = b.belt_stiffness_n_per_m * stretch_m + b.belt_damping_n_s_per_m * (m0.speed_rad_s * r - v_m_s_);
+
+  StepperInputs mi;
+  mi.commanded_microsteps = in.commanded_microsteps;
+  mi.enabled = in.enabled;
+  mi.load_torque_n_m = force_n * r;
+  mi.load_inertia_kg_m2 = b.pulley_inertia_kg_m2;
+  const StepperState& m = motor_.step(dt_s, mi);
+
+  const bool held = (faulted && fault_.kind == FaultKind::jammed) || (!in.enabled && b.brake_when_disabled);
+  if (held) {
+    v_m_s_ = 0.0;
+  } else {
+    const double mass = b.carriage_mass_kg;
+    const double drive = force_n + in.external_force_n + mass * kG * b.gravity_fraction;
+    const double resist = b.coulomb_friction_n + b.load_force_n;
+    if (v_m_s_ == 0.0 && std::abs(drive) <= resist) {
+      // sticking
+    } else {
+      const double dir = v_m_s_ != 0.0 ? (v_m_s_ > 0.0 ? 1.0 : -1.0) : (drive > 0.0 ? 1.0 : -1.0);
+      const double acc = (drive - dir * resist - b.viscous_friction_n_s_per_m * v_m_s_) / mass;
+      const double v_new = v_m_s_ + acc * dt_s;
+      // Friction can stop the carriage, never reverse it.
+      v_m_s_ = (v_new * dir < 0.0) ? 0.0 : v_new;
+    }
+  }
+  x_m_ += v_m_s_ * dt_s;
+
+  const double lo = b.min_mm * 1e-3, hi = b.max_mm * 1e-3;
+  bool stop = false;
+  if (x_m_ <= lo) {
+    x_m_ = lo;
+    if (v_m_s_ < 0.0) v_m_s_ = 0.0;
+    stop = true;
+  } else if (x_m_ >= hi) {
+    x_m_ = hi;
+    if (v_m_s_ > 0.0) v_m_s_ = 0.0;
+    stop = true;
+  }
+
+  state_.position_mm = x_m_ * 1e3;
+  state_.speed_mm_s = v_m_s_ * 1e3;
+  state_.commanded_mm = initial_mm_ + static_cast<double>(in.commanded_microsteps) / steps_per_mm_;
+  state_.lost_steps = m.lost_steps;
+  state_.at_hard_stop = stop;
+  state_.belt_force_n = force_n;
+  state_.motor = m;
+  return state_;
+}
+
+}  // namespace rowfeed::plant

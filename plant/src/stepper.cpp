@@ -1,0 +1,90 @@
+#include "plant/stepper.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "json_util.hpp"
+
+namespace rowfeed::plant {
+
+StepperParams StepperParams::from_json(const nlohmann::json& j, const std::string& where) {
+  return from_json(j, where, StepperParams{});
+}
+
+StepperParams StepperParams::from_json(const nlohmann::json& j, const std::string& where, const StepperParams& base) {
+  detail::check_keys(j, where, {"full_steps_per_rev", "microsteps", "holding_torque_n_m", "corner_speed_rpm",
+                                "rotor_inertia_kg_m2", "electrical_damping_n_m_s", "bearing_damping_n_m_s",
+                                "detent_torque_n_m", "command_filter_s"});
+  StepperParams p = base;
+  detail::read(j, where, "full_steps_per_rev", p.full_steps_per_rev, 4, 100000);
+  if (p.full_steps_per_rev % 4 != 0)
+    throw hal::ConfigError(detail::key_path(where, "full_steps_per_rev") + ": expected a multiple of 4 (2-phase motor)");
+  detail::read(j, where, "microsteps", p.microsteps, 1, 256);
+  detail::read(j, where, "holding_torque_n_m", p.holding_torque_n_m, 1e-6, 1e3);
+  detail::read(j, where, "corner_speed_rpm", p.corner_speed_rpm, 1e-3, 1e5);
+  detail::read(j, where, "rotor_inertia_kg_m2", p.rotor_inertia_kg_m2, 1e-9, 10.0);
+  detail::read(j, where, "electrical_damping_n_m_s", p.electrical_damping_n_m_s, 0.0, 100.0);
+  detail::read(j, where, "bearing_damping_n_m_s", p.bearing_damping_n_m_s, 0.0, 100.0);
+  detail::read(j, where, "detent_torque_n_m", p.detent_torque_n_m, 0.0, 100.0);
+  detail::read(j, where, "command_filter_s", p.command_filter_s, 1e-6, 1.0);
+  return p;
+}
+
+Stepper::Stepper(Params p) : p_(p) {}
+
+double Stepper::microstep_angle_rad() const {
+  return 2.0 * std::numbers::pi / p_.microsteps_per_rev();
+}
+
+double Stepper::pullout_torque_n_m(double speed_rad_s) const {
+  const double corner = p_.corner_speed_rpm * 2.0 * std::numbers::pi / 60.0;
+  const double w = std::abs(speed_rad_s);
+  return w <= corner ? p_.holding_torque_n_m : p_.holding_torque_n_m * corner / w;
+}
+
+const StepperState& Stepper::step(double dt_s, const StepperInputs& in) {
+  constexpr double two_pi = 2.0 * std::numbers::pi;
+  const std::int64_t delta = in.commanded_microsteps - last_cmd_;
+  last_cmd_ = in.commanded_microsteps;
+  driver_microsteps_ += static_cast<double>(delta) * pulse_fraction_;
+  // The driver's phase counter holds whole microsteps ("slow": it follows a fraction of them).
+  const double cmd_angle = std::round(driver_microsteps_) * microstep_angle_rad();
+  const double raw_speed = (cmd_angle - last_cmd_angle_rad_) / dt_s;
+  last_cmd_angle_rad_ = cmd_angle;
+  cmd_speed_filt_rad_s_ += (raw_speed - cmd_speed_filt_rad_s_) * std::min(1.0, dt_s / p_.command_filter_s);
+
+  const double teeth = p_.rotor_teeth();
+  const double w = state_.speed_rad_s;
+  // Load angle reduced to (-pi, pi] first: cheap and exact trig even for a rotor far behind.
+  const double raw_el = teeth * (cmd_angle - state_.angle_rad);
+  const double load_el = raw_el - two_pi * std::nearbyint(raw_el / two_pi);
+  double torque = 0.0;
+  const double tp = pullout_torque_n_m(w);
+  if (in.enabled) {
+    // Field torque plus the driver's damping of the rotor against the field; the cos factor
+    // makes the damping vanish on average while the rotor slips (no net drag from it).
+    torque = tp * std::sin(load_el) + p_.electrical_damping_n_m_s * (cmd_speed_filt_rad_s_ - w) * std::cos(load_el);
+  } else if (p_.detent_torque_n_m > 0.0) {
+    torque = -p_.detent_torque_n_m * std::sin(4.0 * teeth * state_.angle_rad);
+  }
+  const double net = torque - in.load_torque_n_m - p_.bearing_damping_n_m_s * w;
+  const double inertia = p_.rotor_inertia_kg_m2 + in.load_inertia_kg_m2;
+  state_.speed_rad_s = w + net / inertia * dt_s;
+  state_.angle_rad += state_.speed_rad_s * dt_s;
+
+  const double after = teeth * (cmd_angle - state_.angle_rad);
+  const double slips = std::nearbyint(after / two_pi);
+  state_.commanded_angle_rad = cmd_angle;
+  state_.load_angle_el_rad = after - two_pi * slips;
+  state_.motor_torque_n_m = torque;
+  state_.pullout_torque_n_m = in.enabled ? tp : 0.0;
+  state_.enabled = in.enabled;
+  // Full steps the rotor is away from where the PLC's count says: whole slips of the field
+  // (4 full steps each) plus any pulses the driver did not follow.
+  const double unfollowed = static_cast<double>(in.commanded_microsteps) - std::round(driver_microsteps_);
+  state_.lost_steps = 4 * static_cast<std::int64_t>(slips) + std::llround(unfollowed / p_.microsteps);
+  return state_;
+}
+
+}  // namespace rowfeed::plant

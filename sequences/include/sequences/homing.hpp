@@ -1,0 +1,89 @@
+#pragma once
+/// \file Reference-point homing as a step chain: each axis approaches its home switch fast,
+/// backs off until the switch opens, approaches again slowly and takes the switch point as
+/// zero; the push rod retracts to its internal end switch. Used alone (`--program homing`)
+/// and as the reset phase of the feeder program.
+#include <string>
+#include <vector>
+
+#include "firmware/alarms.hpp"
+#include "firmware/io_binding.hpp"
+#include "firmware/process_image.hpp"
+#include "firmware/step_chain.hpp"
+#include "firmware/task.hpp"
+
+namespace rowfeed::sequences {
+
+using hal::Duration;
+
+/// One axis to reference on a switch.
+struct AxisHoming {
+  std::string axis;           ///< HAL axis name ("vertical")
+  std::string home_switch;    ///< input symbol that closes at the reference point
+  double direction = -1.0;    ///< sign of the approach (toward the switch)
+  double fast_mm_s = 100.0;   ///< first approach
+  double slow_mm_s = 5.0;     ///< final approach: overshoot v^2/2a = 6 um at 2000 mm/s^2
+  double accel_mm_s2 = 2000.0;
+  double backoff_mm = 8.0;    ///< leaves the switch's hysteresis band
+  Duration supervision = std::chrono::seconds(10);  ///< per step; beyond it the step alarms
+};
+
+struct HomingPlan {
+  std::string rod_retract_output = "Q_ROD_RETRACT";
+  std::string rod_retracted_input = "I_ROD_RETRACTED";
+  std::string drives_enable_output = "Q_DRIVES_ENABLE";
+  Duration rod_supervision = std::chrono::seconds(3);
+  std::vector<AxisHoming> axes;  ///< homed in this order, after the push rod
+
+  /// The feeder's order: push rod, vertical (lift first, never drag needles), horizontal, spread.
+  static HomingPlan feeder_default();
+};
+
+/// Time each part took, in simulated time, filled as the chain runs.
+struct HomingRecord {
+  std::string name;      ///< "rod" or the axis name
+  Duration started{};
+  Duration finished{};
+  bool done = false;
+};
+
+/// Adds the homing steps to `chain`; the caller links into `first` and out of `last`
+/// ("HOMED").
+class HomingSteps {
+ public:
+  HomingSteps(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io);
+  struct Built { int first; int last; };
+  Built build(firmware::StepChain& chain);
+  const std::vector<HomingRecord>& records() const { return records_; }
+  bool homed() const { return homed_; }
+  void clear() { homed_ = false; for (auto& r : records_) r = HomingRecord{r.name, {}, {}, false}; }
+  void set_now(Duration now) { now_ = now; }
+
+ private:
+  HomingPlan plan_;
+  firmware::ProcessImage& image_;
+  firmware::IoBinding& io_;
+  std::vector<HomingRecord> records_;
+  Duration now_{};
+  bool homed_ = false;
+};
+
+/// The demo program: home everything once, then stay in HOMED.
+class HomingProgram : public firmware::Program {
+ public:
+  HomingProgram(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io,
+                firmware::AlarmList& alarms);
+  void update(Duration now, Duration period) override;
+  void on_fault(Duration now) override;
+  bool homed() const { return steps_.homed(); }
+  const std::vector<HomingRecord>& records() const { return steps_.records(); }
+  firmware::StepChain& chain() { return chain_; }
+
+ private:
+  firmware::IoBinding& io_;
+  firmware::AlarmList& alarms_;
+  HomingSteps steps_;
+  firmware::StepChain chain_;
+};
+
+}  // namespace rowfeed::sequences

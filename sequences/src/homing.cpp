@@ -1,0 +1,125 @@
+#include "sequences/homing.hpp"
+
+#include "sequences/actions.hpp"
+
+namespace rowfeed::sequences {
+
+using firmware::StepChain;
+using firmware::Term;
+
+HomingPlan HomingPlan::feeder_default() {
+  HomingPlan p;
+  p.axes = {
+      {"vertical", "I_V_HOME", -1.0, 100.0, 5.0, 2000.0, 8.0, std::chrono::seconds(8)},
+      {"horizontal", "I_H_HOME", -1.0, 200.0, 5.0, 2000.0, 8.0, std::chrono::seconds(10)},
+      {"spread", "I_SPREAD_GATHERED", -1.0, 150.0, 5.0, 2000.0, 8.0, std::chrono::seconds(10)},
+  };
+  return p;
+}
+
+HomingSteps::HomingSteps(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io)
+    : plan_(std::move(plan)), image_(image), io_(io) {
+  records_.push_back({"rod", {}, {}, false});
+  for (const auto& a : plan_.axes) records_.push_back({a.axis, {}, {}, false});
+}
+
+HomingSteps::Built HomingSteps::build(StepChain& chain) {
+  auto enable = image_.bit(plan_.drives_enable_output);
+  auto retract = image_.bit(plan_.rod_retract_output);
+  auto retracted = image_.bit(plan_.rod_retracted_input);
+
+  const int rod = chain.add_step(
+      "HOME_ROD",
+      act([this, enable, retract]() mutable {
+                    homed_ = false;
+                    enable.set(true);
+                    retract.set(true);
+                    records_[0].started = now_;
+                  },
+                  {},
+                  [this, retract]() mutable {
+                    retract.set(false);
+                    records_[0].finished = now_;
+                    records_[0].done = true;
+                  }),
+      plan_.rod_supervision, "ROD_HOME_TIMEOUT",
+      "push rod did not reach its retracted end switch " + plan_.rod_retracted_input);
+  int previous = rod;
+  std::vector<Term> previous_exit = {{plan_.rod_retracted_input, [retracted] { return retracted.get(); }}};
+
+  for (std::size_t i = 0; i < plan_.axes.size(); ++i) {
+    const AxisHoming& a = plan_.axes[i];
+    hal::PulseAxis& axis = io_.axis(a.axis);
+    auto sw = image_.bit(a.home_switch);
+    std::string up = a.axis;
+    for (char& c : up) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    const std::string alarm = up + "_HOME_TIMEOUT";
+    const std::string text = a.axis + " axis did not reference on " + a.home_switch;
+    HomingRecord& rec = records_[i + 1];
+    auto stopped = [&axis] { return !axis.status().busy; };
+
+    const int fast = chain.add_step(
+        up + "_FAST",
+        act([this, &axis, a, &rec] {
+                      rec.started = now_;
+                      axis.move_velocity(a.direction * a.fast_mm_s, a.accel_mm_s2);
+                    }),
+        a.supervision, alarm, text + " (fast approach)");
+    const int brake = chain.add_step(up + "_BRAKE",
+                                     act([&axis, a] { axis.stop(a.accel_mm_s2); }),
+                                     a.supervision, alarm, text + " (stopping)");
+    const int backoff = chain.add_step(
+        up + "_BACKOFF",
+        act([&axis, a] {
+          axis.move_relative(-a.direction * a.backoff_mm, a.fast_mm_s / 2, a.accel_mm_s2);
+        }),
+        a.supervision, alarm, text + " (switch did not open on backing off)");
+    const int slow = chain.add_step(
+        up + "_SLOW",
+        act([&axis, a] { axis.move_velocity(a.direction * a.slow_mm_s, a.accel_mm_s2); }),
+        a.supervision, alarm, text + " (slow approach)");
+    const int set = chain.add_step(
+        up + "_SET",
+        act([&axis, a] { axis.stop(a.accel_mm_s2); }, {},
+                    [this, &axis, &rec] {
+                      axis.set_position(0.0);
+                      rec.finished = now_;
+                      rec.done = true;
+                    }),
+        a.supervision, alarm, text + " (final stop)");
+
+    chain.add_transition(previous, fast, previous_exit);
+    chain.add_transition(fast, brake, {{a.home_switch, [sw] { return sw.get(); }}});
+    chain.add_transition(brake, backoff, {{a.axis + " stopped", stopped}});
+    chain.add_transition(backoff, slow,
+                         {{a.axis + " stopped", stopped},
+                          {"not " + a.home_switch, [sw] { return !sw.get(); }}});
+    chain.add_transition(slow, set, {{a.home_switch, [sw] { return sw.get(); }}});
+    previous = set;
+    previous_exit = {{a.axis + " stopped", stopped}};
+  }
+
+  const int homed = chain.add_step("HOMED", act([this] { homed_ = true; }));
+  chain.add_transition(previous, homed, previous_exit);
+  return {rod, homed};
+}
+
+HomingProgram::HomingProgram(HomingPlan plan, firmware::ProcessImage& image,
+                             firmware::IoBinding& io, firmware::AlarmList& alarms)
+    : io_(io), alarms_(alarms), steps_(std::move(plan), image, io), chain_("homing") {
+  chain_.set_initial(steps_.build(chain_).first);
+}
+
+void HomingProgram::update(Duration now, Duration period) {
+  steps_.set_now(now);
+  // An alarm stops the chain where it is; the task's safe state takes the outputs.
+  if (alarms_.any_active()) {
+    io_.enter_safe_state();
+    return;
+  }
+  chain_.update(now, period, alarms_);
+}
+
+void HomingProgram::on_fault(Duration) {}
+
+}  // namespace rowfeed::sequences

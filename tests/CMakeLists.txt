@@ -1,0 +1,17 @@
+include(Catch)
+# One test executable per layer, mirroring the source tree.
+function(rowfeed_test name)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+  if(srcs)
+    add_executable(${name} ${srcs} ${PROJECT_SOURCE_DIR}/tests/catch_main.cpp)
+    target_link_libraries(${name} PRIVATE ${ARGN} Catch2::Catch2)
+    target_compile_definitions(${name} PRIVATE ROWFEED_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      ROWFEED_BINARY_DIR="${PROJECT_BINARY_DIR}")
+    catch_discover_tests(${name} TEST_PREFIX "${name}:")
+  endif()
+endfunction()
+foreach(dir hal plant plant_dem firmware sequences tools)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

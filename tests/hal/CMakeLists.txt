@@ -1,0 +1,1 @@
+rowfeed_test(test_hal rowfeed_hal rowfeed_hal_sim)

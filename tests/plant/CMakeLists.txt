@@ -1,0 +1,1 @@
+rowfeed_test(test_plant rowfeed_plant rowfeed_hal rowfeed_hal_sim)

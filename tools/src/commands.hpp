@@ -1,0 +1,10 @@
+#pragma once
+/// \file Each subcommand registers itself on the top-level app; main() calls these.
+#include <CLI/CLI.hpp>
+
+namespace rowfeed::tools {
+
+void register_run(CLI::App& app);
+void register_bench(CLI::App& app);
+
+}  // namespace rowfeed::tools
