@@ -55,11 +55,14 @@ constexpr std::array<Target, 16> kTargets{{
 MachineParams::MachineParams() {
   // Horizontal drive unit: the timing-belt module whose pull was measured (seed 001 §2.1).
   horizontal.belt.carriage_mass_kg = 6.0;  // arm + vertical unit + claws (assumption)
+  // A 24/min cycle moves this 6 kg at ~1 g: a NEMA 34 class motor, 3 N m (assumption).
+  horizontal.motor.holding_torque_n_m = 3.0;
   horizontal.belt.load_force_n = 20.0;     // seed 001 §2.1: measured pull <= 20 N
   horizontal.belt.min_mm = -5.0;           // overtravel behind A
   horizontal.belt.max_mm = 710.0;          // last row of any tray is at <= 656.25 mm
   // Vertical drive unit: lifts the arm; + = down, so gravity pulls +.
   vertical.belt.carriage_mass_kg = 3.0;    // arm + claws + push rod (assumption)
+  vertical.motor.holding_torque_n_m = 3.0; // lifts 3 kg at ~1 g against gravity (assumption)
   vertical.belt.load_force_n = 0.0;
   vertical.belt.coulomb_friction_n = 3.0;
   vertical.belt.gravity_fraction = 1.0;

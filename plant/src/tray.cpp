@@ -113,11 +113,16 @@ const TrayState& TrayChanger::step(double dt_s, bool advance) {
       state_.incoming_offset_mm += dx;
     }
     if (state_.has_tray && state_.offset_mm > L + p_.gap_mm) state_.has_tray = false;  // off the end
-    if (state_.incoming && state_.incoming_offset_mm >= 0.0) {
+    // A held tray short of the stop is pushed on to it.
+    if (state_.has_tray && !released_ && state_.offset_mm < 0.0)
+      state_.offset_mm = std::min(0.0, state_.offset_mm + dx);
+    // The next tray counts as arrived once inside the stop's window: the tray_indexed sensor
+    // sees it there, and the PLC may stop the conveyor before it touches the stop.
+    if (state_.incoming && state_.incoming_offset_mm >= -p_.indexed_window_mm) {
       current_ = Tray(layout_, state_.trays_delivered);
       ++state_.trays_delivered;
       state_.has_tray = true;
-      state_.offset_mm = 0.0;
+      state_.offset_mm = std::min(0.0, state_.incoming_offset_mm);
       state_.incoming = false;
       released_ = false;
     }

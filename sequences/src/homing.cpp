@@ -10,9 +10,9 @@ using firmware::Term;
 HomingPlan HomingPlan::feeder_default() {
   HomingPlan p;
   p.axes = {
-      {"vertical", "I_V_HOME", -1.0, 100.0, 5.0, 2000.0, 8.0, std::chrono::seconds(8)},
-      {"horizontal", "I_H_HOME", -1.0, 200.0, 5.0, 2000.0, 8.0, std::chrono::seconds(10)},
-      {"spread", "I_SPREAD_GATHERED", -1.0, 150.0, 5.0, 2000.0, 8.0, std::chrono::seconds(10)},
+      {"vertical", "I_V_HOME", -1.0, 100.0, 5.0, 2000.0, 8.0, 1.0, std::chrono::seconds(8)},
+      {"horizontal", "I_H_HOME", -1.0, 200.0, 5.0, 2000.0, 8.0, 1.0, std::chrono::seconds(10)},
+      {"spread", "I_SPREAD_GATHERED", -1.0, 150.0, 5.0, 2000.0, 8.0, 1.0, std::chrono::seconds(10)},
   };
   return p;
 }
@@ -81,8 +81,8 @@ HomingSteps::Built HomingSteps::build(StepChain& chain) {
     const int set = chain.add_step(
         up + "_SET",
         act([&axis, a] { axis.stop(a.accel_mm_s2); }, {},
-                    [this, &axis, &rec] {
-                      axis.set_position(0.0);
+                    [this, &axis, &rec, a] {
+                      axis.set_position(a.direction < 0 ? a.reference_mm : -a.reference_mm);
                       rec.finished = now_;
                       rec.done = true;
                     }),

@@ -246,7 +246,7 @@ TEST_CASE("home() seeks the plant's switch as the RPS input", "[sim][backend]") 
     CHECK(h.status().code == AxisError::reference_lost);
     // 150 mm of search from 100 mm: the carriage hit the hard stop at -5 mm and stalled.
     CHECK(b->state().horizontal.position_mm == Approx(-5.0).margin(1.0));
-    CHECK(b->state().horizontal.lost_steps > 0);
+    CHECK(b->state().horizontal.lost_steps != 0);  // stalled against the stop
   }
 }
 
@@ -321,7 +321,7 @@ TEST_CASE("backdoor: panel, holds, outputs, link failure, deactivate", "[sim][ba
   CHECK_FALSE(v.status().busy);
 }
 
-TEST_CASE("a 2 s scan loop is bit-identical for the same seed", "[sim][backend]") {
+TEST_CASE("a 4 s scan loop is bit-identical for the same seed", "[sim][backend]") {
   const auto run = [](std::uint64_t seed) {
     auto b = make(sim_config(), seed);
     REQUIRE(b->init().ok());
@@ -335,7 +335,7 @@ TEST_CASE("a 2 s scan loop is bit-identical for the same seed", "[sim][backend]"
     PulseAxis& hor = *b->pulse_axis("horizontal");
     PulseAxis& ver = *b->pulse_axis("vertical");
     PulseAxis& spr = *b->pulse_axis("spread");
-    for (int k = 0; k < 1000; ++k) {
+    for (int k = 0; k < 2000; ++k) {  // 2 ms scans: long enough for the 150 mm homing at 80 mm/s
       r.scan([&] {
         b->digital_output("Q_DRIVES_ENABLE")->set(true);
         if (k == 1) hor.move_absolute(150.0, 600.0, 4000.0);
@@ -372,6 +372,6 @@ TEST_CASE("a 2 s scan loop is bit-identical for the same seed", "[sim][backend]"
   const auto a = run(7);
   const auto b = run(7);
   CHECK(a.first == b.first);
-  CHECK(a.second == 20000u);  // 2 s / 100 us
+  CHECK(a.second == 40000u);  // 4 s / 100 us
   CHECK(b.second == a.second);
 }

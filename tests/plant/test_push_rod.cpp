@@ -18,8 +18,17 @@ double time_to(PushRod& rod, double mm, PushRodInputs in, double limit_s = 5.0) 
 }
 }  // namespace
 
+namespace {
+// The tests pin the speed they check against; the machine's default may differ.
+PushRodParams rod150() {
+  PushRodParams p;
+  p.no_load_speed_mm_s = 150.0;
+  return p;
+}
+}  // namespace
+
 TEST_CASE("full stroke takes 50/150 s plus the motor lag", "[push_rod]") {
-  PushRod rod(PushRodParams{});
+  PushRod rod(rod150());
   PushRodInputs in;
   in.extend = true;
   const double t = time_to(rod, 50.0, in);
@@ -32,7 +41,7 @@ TEST_CASE("full stroke takes 50/150 s plus the motor lag", "[push_rod]") {
 }
 
 TEST_CASE("retract, brake, coast", "[push_rod]") {
-  PushRod rod(PushRodParams{}, 50.0);
+  PushRod rod(rod150(), 50.0);
   PushRodInputs in;
   in.retract = true;
   for (int i = 0; i < 1000; ++i) rod.step(kDt, in);  // 0.1 s
@@ -47,7 +56,7 @@ TEST_CASE("retract, brake, coast", "[push_rod]") {
 }
 
 TEST_CASE("load slows the rod linearly to the stall force", "[push_rod]") {
-  PushRod rod(PushRodParams{});
+  PushRod rod(rod150());
   PushRodInputs in;
   in.extend = true;
   in.load_force_n = 250.0;  // half of 500 N stall
@@ -59,12 +68,12 @@ TEST_CASE("push rod faults", "[push_rod]") {
   PushRodInputs in;
   in.extend = true;
   SECTION("slow: x0.3") {
-    PushRod rod(PushRodParams{});
+    PushRod rod(rod150());
     rod.set_fault({FaultKind::slow, 0.0});
     CHECK(time_to(rod, 50.0, in) == Approx(50.0 / 45.0 + 0.02).margin(0.002));
   }
   SECTION("jammed at 0.1 s") {
-    PushRod rod(PushRodParams{});
+    PushRod rod(rod150());
     rod.set_fault({FaultKind::jammed, 0.1});
     CHECK(time_to(rod, 50.0, in, 1.0) < 0.0);
     CHECK(rod.state().rod_mm == Approx(150.0 * (0.1 - 0.02)).margin(0.3));

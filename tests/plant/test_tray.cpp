@@ -5,6 +5,15 @@
 
 using namespace rowfeed::plant;
 
+namespace {
+// The changer tests pin the conveyor speed their timings are worked out for.
+TrayChangerParams changer200() {
+  TrayChangerParams p;
+  p.speed_mm_s = 200.0;
+  return p;
+}
+}  // namespace
+
 TEST_CASE("tray layouts of SPEC §1", "[tray]") {
   auto t72 = tray_layout(72), t105 = tray_layout(105), t128 = tray_layout(128);
   CHECK(t72.rows * t72.columns == 72);
@@ -41,7 +50,7 @@ TEST_CASE("cell positions in machine coordinates", "[tray]") {
 }
 
 TEST_CASE("tray changer: release, next tray in, magazine runs out", "[tray]") {
-  TrayChangerParams p;  // 200 mm/s, 60 mm gap
+  TrayChangerParams p = changer200();  // 200 mm/s, 60 mm gap
   TrayChanger ch(p, tray_layout(72), 2);
   constexpr double dt = 1e-3;
   CHECK(ch.state().indexed);
@@ -57,9 +66,10 @@ TEST_CASE("tray changer: release, next tray in, magazine runs out", "[tray]") {
     if (!was_indexed && s.indexed) { indexed_at = t; break; }
     was_indexed = s.indexed;
   }
-  // leaves the 2 mm window in 10 ms; the next tray is length + gap = 600 mm behind: 3 s
+  // leaves the 2 mm window in 10 ms; the next tray is length + gap = 600 mm behind: 3 s, and
+  // counts as indexed as it enters the stop's 2 mm window, 10 ms before it touches the stop
   CHECK(left_at == Approx(0.01).margin(0.002));
-  CHECK(indexed_at == Approx(3.0).margin(0.002));
+  CHECK(indexed_at == Approx(3.0 - p.indexed_window_mm / p.speed_mm_s).margin(0.002));
   CHECK(ch.current().serial() == 1);
   CHECK(ch.state().trays_delivered == 2);
   CHECK(ch.state().trays_in_magazine == 0);
@@ -75,7 +85,7 @@ TEST_CASE("tray changer: release, next tray in, magazine runs out", "[tray]") {
 }
 
 TEST_CASE("present sensor sees the gap between trays", "[tray]") {
-  TrayChanger ch(TrayChangerParams{}, tray_layout(72), 2);
+  TrayChanger ch(changer200(), tray_layout(72), 2);
   constexpr double dt = 1e-3;
   // sensor at mid tray (-270 mm): the trailing edge passes it after 270 mm (1.35 s), the
   // next leading edge after 270 + 60 mm (1.65 s)

@@ -6,5 +6,6 @@ namespace rowfeed::tools {
 
 void register_run(CLI::App& app);
 void register_bench(CLI::App& app);
+void register_cycletest(CLI::App& app);
 
 }  // namespace rowfeed::tools

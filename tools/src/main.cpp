@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "rowfeed 0.1.0");
   rowfeed::tools::register_run(app);
+  rowfeed::tools::register_cycletest(app);
   rowfeed::tools::register_bench(app);
   try {
     app.parse(argc, argv);

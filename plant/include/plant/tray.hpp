@@ -64,12 +64,12 @@ class Tray {
 /// Drop cups: one per claw at the cup pitch, at horizontal position A (x = 0).
 struct CupParams {
   double mouth_diameter_mm = 60.0;  // assumption
-  double mouth_z_mm = -20.0;        ///< cup mouth height relative to the tray top (assumption)
+  double mouth_z_mm = -80.0;        ///< cup mouth height relative to the tray top (assumption: the cups sit below the tray)
   static CupParams from_json(const nlohmann::json& j, const std::string& where);
 };
 
 struct TrayChangerParams {
-  double speed_mm_s = 200.0;  // conveyor (assumption)
+  double speed_mm_s = 400.0;  // conveyor (assumption): a 600 mm change in 1.5 s keeps a 24/min cycle going
   double gap_mm = 60.0;       // between trays on the conveyor (assumption)
   double present_point_mm = -270.0;  ///< tray_present sensor, conveyor coordinate (mid tray)
   double indexed_window_mm = 2.0;    ///< TrayState::indexed while the leading edge is within this of the stop

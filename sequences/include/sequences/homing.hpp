@@ -25,6 +25,9 @@ struct AxisHoming {
   double slow_mm_s = 5.0;     ///< final approach: overshoot v^2/2a = 6 um at 2000 mm/s^2
   double accel_mm_s2 = 2000.0;
   double backoff_mm = 8.0;    ///< leaves the switch's hysteresis band
+  /// Coordinate given to the switch point. Zero then lies this far inside the switch's band,
+  /// so "at home" does not balance on the contact's edge.
+  double reference_mm = 1.0;
   Duration supervision = std::chrono::seconds(10);  ///< per step; beyond it the step alarms
 };
 

@@ -1,0 +1,108 @@
+#include "plant/analytic_plug.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "hal/config_error.hpp"
+#include "plant/seedlings.hpp"
+
+namespace rowfeed::plant {
+
+namespace {
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+}
+
+double plug_compression_force_n(double x) {
+  return 0.0650 * x * x * x - 0.6742 * x * x + 3.6020 * x - 0.7548;
+}
+
+double plug_mean_compression_force_n(double x) {
+  if (x <= 0.0) return 0.0;
+  // (1/x) * integral_0^x F(u) du
+  const double mean = 0.0650 * x * x * x / 4.0 - 0.6742 * x * x / 3.0 + 3.6020 * x / 2.0 - 0.7548;
+  return std::max(0.0, mean);
+}
+
+AnalyticPlugParams AnalyticPlugParams::from_json(const nlohmann::json& j, const std::string& where) {
+  AnalyticPlugParams p;
+  if (!j.is_object()) throw hal::ConfigError(where + ": expected an object");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    double* field = nullptr;
+    const std::string& k = it.key();
+    if (!k.empty() && k[0] == '_') continue;  // a note
+    if (k == "friction") field = &p.friction;
+    else if (k == "compressed_area_mm2") field = &p.compressed_area_mm2;
+    else if (k == "grip_area_per_mm_mm2") field = &p.grip_area_per_mm_mm2;
+    else if (k == "pull_out_mean_n") field = &p.pull_out_mean_n;
+    else if (k == "pull_out_cv") field = &p.pull_out_cv;
+    else if (k == "pull_out_per_10pct_moisture") field = &p.pull_out_per_10pct_moisture;
+    else if (k == "crush_deformation_mm") field = &p.crush_deformation_mm;
+    else if (k == "strength_cv") field = &p.strength_cv;
+    else if (k == "best_moisture_pct") field = &p.best_moisture_pct;
+    else if (k == "moisture_width_pct") field = &p.moisture_width_pct;
+    else if (k == "plug_height_mm") field = &p.plug_height_mm;
+    else if (k == "plug_height_spread_mm") field = &p.plug_height_spread_mm;
+    else if (k == "floor_clearance_mm") field = &p.floor_clearance_mm;
+    else throw hal::ConfigError(where + "." + k + ": unknown field");
+    if (!it.value().is_number() || it.value().get<double>() < 0)
+      throw hal::ConfigError(where + "." + k + ": expected a number >= 0");
+    *field = it.value().get<double>();
+  }
+  return p;
+}
+
+PickOutcome AnalyticPlugModel::pick(const PickConditions& c, const Seedling& s) {
+  PickOutcome out;
+  if (!s.present || c.path.empty()) return out;
+  Random rng(s.seed ^ 0xA5A5A5A5ull);
+  const double z_pull = rng.normal();
+  const double z_strength = rng.normal();
+  const double u_height = rng.uniform();
+
+  // The needle gap where the tips crossed the plug surface, and at the deepest point.
+  double entry_gap = c.path.front().tip_gap_mm;
+  for (const auto& p : c.path)
+    if (p.tip_depth_mm >= 0.0) {
+      entry_gap = p.tip_gap_mm;
+      break;
+    }
+  const NeedleSample* deepest = &c.path.front();
+  for (const auto& p : c.path)
+    if (p.tip_depth_mm > deepest->tip_depth_mm) deepest = &p;
+  const double depth = std::max(0.0, deepest->tip_depth_mm);
+  const double x_tip = std::max(0.0, entry_gap - deepest->tip_gap_mm);
+  const double alpha = deepest->needle_angle_deg * kDeg;
+
+  // Grip, seed 001 eq. 13, with the plug's stiffness scaled by its roots.
+  const double f_plug = s.root_binding * plug_mean_compression_force_n(x_tip);
+  const double s_j = p_.grip_area_per_mm_mm2 * depth;
+  out.grip_force_n = 2.0 * f_plug * s_j * (p_.friction * std::cos(alpha) + std::sin(alpha)) /
+                     p_.compressed_area_mm2;
+  // The plug holds to its cell over the wall: scale the 72-cell figure by the wall's size.
+  const double wall = (c.cell_top_mm + c.cell_bottom_mm) * c.cell_depth_mm / ((42.0 + 18.5) * 44.0);
+  out.pull_out_force_n =
+      p_.pull_out_mean_n * wall * (1.0 + p_.pull_out_per_10pct_moisture * (s.moisture_pct - 40.0) / 10.0) *
+      std::max(0.2, 1.0 + p_.pull_out_cv * z_pull);
+  out.lifted = depth > 0.0 && out.grip_force_n >= out.pull_out_force_n;
+
+  // Damage: crushing plus tearing of the root mat near the floor.
+  const double dm = (s.moisture_pct - p_.best_moisture_pct) / p_.moisture_width_pct;
+  const double strength = s.root_binding * std::max(0.2, 1.0 - 0.5 * dm * dm) *
+                          std::max(0.3, 1.0 + p_.strength_cv * z_strength);
+  // The plug fills its cell to about the rim; seed 000's 72-cell plugs stand 43.27-44.65 mm.
+  const double plug_h = c.cell_depth_mm - (44.0 - p_.plug_height_mm) +
+                       p_.plug_height_spread_mm * (2.0 * u_height - 1.0);
+  const double floor_gap = plug_h - depth;
+  double damage = x_tip / (p_.crush_deformation_mm * strength);
+  if (floor_gap < p_.floor_clearance_mm)
+    damage += (p_.floor_clearance_mm - floor_gap) / p_.floor_clearance_mm / strength;
+  out.root_damage = std::clamp(damage * 0.3, 0.0, 1.0);
+  out.broken = out.lifted && damage > 1.0;
+  out.mass_lost_fraction = out.broken ? std::clamp(0.2 + 0.4 * (damage - 1.0), 0.2, 1.0)
+                                      : std::clamp(0.05 * damage, 0.0, 0.2);
+  return out;
+}
+
+}  // namespace rowfeed::plant

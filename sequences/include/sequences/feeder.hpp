@@ -1,0 +1,126 @@
+#pragma once
+/// \file The feeder program: seed 001's whole-row process as a step chain on the runtime.
+///
+///   IDLE -start-> homing (HOME_ROD … HOMED) -> READY -running-> CHECK_TRAY -> TO_ROW ->
+///   LOWER (tips reach clamp start) -> GRIP (rod extends to the insertion depth) -> HOLD ->
+///   RISE -> RETURN (to A, claws spread on the way) -> LOWER_DROP -> RELEASE (rod retracts,
+///   plugs drop) -> DROP_DWELL -> GATHER (claws gather, arm rises) -> ROW_DONE ->
+///   WAIT_CYCLE | READY
+/// After a tray's last row the tray changer starts as the arm leaves the tray (RETURN) and
+/// runs beside the sequence; CHECK_TRAY waits for the next tray at the stop.
+///
+/// Modes: automatic, single cycle (one row, then READY), step (each transition waits for the
+/// operator's next()), manual (jog only, from IDLE or READY). Stop finishes the row. E-stop
+/// (I_ESTOP_OK false) puts every output in its safe state in the same scan. Any alarm stops
+/// the machine in its safe state; after fault reset it must be homed again (start).
+#include <array>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "firmware/alarms.hpp"
+#include "firmware/iec.hpp"
+#include "firmware/io_binding.hpp"
+#include "firmware/process_image.hpp"
+#include "firmware/step_chain.hpp"
+#include "firmware/task.hpp"
+#include "sequences/homing.hpp"
+#include "sequences/recipe.hpp"
+
+namespace rowfeed::sequences {
+
+enum class Mode { automatic, single_cycle, step, manual };
+const char* to_string(Mode m);
+
+/// Production counters, as the PLC keeps them (it cannot see a seedling: the plant scores).
+struct FeederCounters {
+  int rows = 0;            ///< rows picked and dropped
+  int trays = 0;           ///< trays finished
+  int late_cycles = 0;     ///< rows that started after their cycle timer had run out
+  int tray_changes = 0;
+};
+
+/// One row's timing. Step times in seconds, keyed by step name.
+struct CycleRecord {
+  int tray = 0;
+  int row = 0;
+  Duration start{};
+  Duration end{};
+  Duration late{};  ///< how far after its slot the row started
+  std::map<std::string, double> step_s;
+};
+
+class FeederProgram : public firmware::Program {
+ public:
+  /// trays_to_run: stop (finished) after this many trays; 0 = run on.
+  FeederProgram(Recipe recipe, firmware::ProcessImage& image, firmware::IoBinding& io,
+                firmware::AlarmList& alarms, int trays_to_run = 0);
+
+  void update(Duration now, Duration period) override;
+  void on_fault(Duration now) override;
+
+  // Operator commands; they take effect at the next scan, as HMI bits do.
+  void start() { start_request_ = true; }
+  void stop() { stop_request_ = true; }
+  void fault_reset() { reset_request_ = true; }
+  void set_mode(Mode m);
+  Mode mode() const { return mode_; }
+  /// Manual jog by `distance_mm` on an axis. Refused (returns the reason) outside manual mode,
+  /// while a cycle runs, or under an alarm; empty string when accepted.
+  std::string jog(const std::string& axis, double distance_mm);
+
+  bool homed() const { return homing_.homed(); }
+  bool running() const { return running_; }
+  /// All requested trays done and the arm back at A.
+  bool finished() const { return finished_; }
+  const FeederCounters& counters() const { return counters_; }
+  const std::vector<CycleRecord>& cycles() const { return cycles_; }
+  const Recipe& recipe() const { return recipe_; }
+  firmware::StepChain& chain() { return chain_; }
+  const firmware::StepChain& chain() const { return chain_; }
+  int current_row() const { return row_; }
+
+ private:
+  void build();
+  void record_step_time(Duration now);
+  void raise(const std::string& name, const std::string& text);
+
+  Recipe recipe_;
+  firmware::ProcessImage& image_;
+  firmware::IoBinding& io_;
+  firmware::AlarmList& alarms_;
+  int trays_to_run_;
+  hal::PulseAxis& horizontal_;
+  hal::PulseAxis& vertical_;
+  hal::PulseAxis& spread_;
+  HomingSteps homing_;
+  firmware::StepChain chain_;
+
+  firmware::BitRef rod_extend_, rod_retract_, drives_enable_, tray_advance_, lamp_run_, lamp_fault_;
+  firmware::BitRef h_home_, v_home_, rod_retracted_, rod_extended_, gathered_, spread_open_,
+      tray_present_, tray_indexed_, start_button_, stop_button_, estop_ok_, reset_button_;
+  firmware::RealRef rod_mm_;
+  firmware::R_TRIG start_edge_, stop_edge_, reset_edge_;
+  // Sensor disagreement: an axis reports done at a switch position but the switch is open.
+  firmware::TON h_disagree_, v_disagree_, spread_disagree_;
+
+  AxisMotion h_motion_, v_motion_, s_motion_;
+  Mode mode_ = Mode::automatic;
+  Duration now_{};
+  Duration issued_{};  // when the last axis command went out
+  bool start_request_ = false, stop_request_ = false, reset_request_ = false;
+  bool running_ = false, stopping_ = false, finished_ = false, in_fault_ = false;
+  bool changing_tray_ = false;  // the tray changer runs (beside the sequence)
+  bool tray_left_ = false;      // during a change: the old tray has left the stop
+  int row_ = 0;
+  int idle_step_ = 0, ready_step_ = 0, wait_step_ = 0;
+  Duration slot_{};          // when the present row was due to start
+  bool have_slot_ = false;
+  FeederCounters counters_;
+  std::vector<CycleRecord> cycles_;
+  CycleRecord current_;
+  int last_step_ = -1;
+  Duration step_entered_{};
+};
+
+}  // namespace rowfeed::sequences

@@ -1,0 +1,368 @@
+#include "sequences/feeder.hpp"
+
+#include "sequences/actions.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace rowfeed::sequences {
+
+using firmware::Term;
+using namespace std::chrono_literals;
+
+namespace {
+// An axis whose pulses say "arrived" must see its switch within this time.
+constexpr Duration kDisagreeDelay = 30ms;
+}  // namespace
+
+const char* to_string(Mode m) {
+  switch (m) {
+    case Mode::automatic: return "auto";
+    case Mode::single_cycle: return "single";
+    case Mode::step: return "step";
+    case Mode::manual: return "manual";
+  }
+  return "?";
+}
+
+FeederProgram::FeederProgram(Recipe recipe, firmware::ProcessImage& image,
+                             firmware::IoBinding& io, firmware::AlarmList& alarms,
+                             int trays_to_run)
+    : recipe_(std::move(recipe)),
+      image_(image),
+      io_(io),
+      alarms_(alarms),
+      trays_to_run_(trays_to_run),
+      horizontal_(io.axis("horizontal")),
+      vertical_(io.axis("vertical")),
+      spread_(io.axis("spread")),
+      homing_(HomingPlan::feeder_default(), image, io),
+      chain_("feeder"),
+      rod_extend_(image.bit("Q_ROD_EXTEND")),
+      rod_retract_(image.bit("Q_ROD_RETRACT")),
+      drives_enable_(image.bit("Q_DRIVES_ENABLE")),
+      tray_advance_(image.bit("Q_TRAY_ADVANCE")),
+      lamp_run_(image.bit("Q_LAMP_RUN")),
+      lamp_fault_(image.bit("Q_LAMP_FAULT")),
+      h_home_(image.bit("I_H_HOME")),
+      v_home_(image.bit("I_V_HOME")),
+      rod_retracted_(image.bit("I_ROD_RETRACTED")),
+      rod_extended_(image.bit("I_ROD_EXTENDED")),
+      gathered_(image.bit("I_SPREAD_GATHERED")),
+      spread_open_(image.bit("I_SPREAD_OPEN")),
+      tray_present_(image.bit("I_TRAY_PRESENT")),
+      tray_indexed_(image.bit("I_TRAY_INDEXED")),
+      start_button_(image.bit("I_START")),
+      stop_button_(image.bit("I_STOP")),
+      estop_ok_(image.bit("I_ESTOP_OK")),
+      reset_button_(image.bit("I_RESET")),
+      rod_mm_(image.real("AI_ROD_MM")) {
+  h_motion_ = recipe_.at_rate(recipe_.horizontal, recipe_.horizontal_limit);
+  v_motion_ = recipe_.at_rate(recipe_.vertical, recipe_.vertical_limit);
+  s_motion_ = recipe_.at_rate(recipe_.spread, recipe_.spread_limit);
+  build();
+}
+
+void FeederProgram::set_mode(Mode m) {
+  mode_ = m;
+  chain_.set_single_step(m == Mode::step);
+}
+
+std::string FeederProgram::jog(const std::string& axis, double distance_mm) {
+  if (mode_ != Mode::manual) return "jog needs manual mode (now " + std::string(to_string(mode_)) + ")";
+  if (alarms_.any_active()) return "jog refused: an alarm is active";
+  if (!chain_.is_active(idle_step_) && !chain_.is_active(ready_step_))
+    return "jog refused: the sequence is in " + chain_.active_name();
+  hal::PulseAxis* a = axis == "horizontal" ? &horizontal_
+                      : axis == "vertical" ? &vertical_
+                      : axis == "spread"   ? &spread_
+                                           : nullptr;
+  if (!a) return "unknown axis '" + axis + "' (horizontal, vertical, spread)";
+  drives_enable_.set(true);
+  a->move_relative(distance_mm, 50.0, 500.0);  // jog speed: slow enough to watch
+  return {};
+}
+
+void FeederProgram::raise(const std::string& name, const std::string& text) {
+  alarms_.raise(name, text, now_);
+}
+
+void FeederProgram::build() {
+  // An axis status is fresh only from the scan after the command went out (it is written
+  // at the end of the scan that issued it and read back at the start of the next).
+  auto done = [this](hal::PulseAxis& a) {
+    return [this, &a] {
+      const auto s = a.status();
+      return now_ > issued_ && s.done && !s.busy;
+    };
+  };
+  auto sec = [](double s) { return hal::from_seconds(s); };
+  const Duration move_sv = sec(recipe_.move_supervision_s);
+  const Duration rod_sv = sec(recipe_.rod_supervision_s);
+
+  idle_step_ = chain_.add_step("IDLE");
+  chain_.set_initial(idle_step_);
+  const auto homing = homing_.build(chain_);
+  ready_step_ = chain_.add_step("READY");
+  const int check = chain_.add_step("CHECK_TRAY", {}, hal::from_seconds(recipe_.tray_change_supervision_s),
+                                    "TRAY_MISSING", "no tray under the arm (I_TRAY_PRESENT / I_TRAY_INDEXED)");
+  const int to_row = chain_.add_step(
+      "TO_ROW",
+      act([this] {
+        issued_ = now_;
+        // The cycle timer: each row has a slot one period after the last; a row that cannot
+        // start in its slot starts at once and counts as late.
+        const Duration period = hal::from_seconds(recipe_.cycle_period_s());
+        Duration late{};
+        if (!have_slot_) {
+          slot_ = now_;
+          have_slot_ = true;
+        } else {
+          const Duration due = slot_ + period;
+          late = now_ > due ? now_ - due : Duration::zero();
+          slot_ = std::max(due, now_);
+          if (late > 2ms) ++counters_.late_cycles;
+        }
+        current_ = CycleRecord{counters_.trays, row_, now_, {}, late, {}};
+        horizontal_.move_absolute(recipe_.first_row_x_mm + row_ * recipe_.row_pitch_mm,
+                                  h_motion_.speed_mm_s, h_motion_.accel_mm_s2);
+      },
+      [this] {
+        const auto s = spread_.status();
+        if (spread_disagree_(now_ > issued_ && s.done && !s.busy && !gathered_.get(), kDisagreeDelay, now_))
+          raise("SPREAD_LOST_STEPS",
+                "claws gathered by their pulses but I_SPREAD_GATHERED is open: lost steps or switch fault");
+      }),
+      move_sv, "H_MOVE_TIMEOUT", "horizontal axis did not reach the tray row / claws did not gather");
+  const int lower = chain_.add_step(
+      "LOWER",
+      act([this] {
+        issued_ = now_;
+        vertical_.move_absolute(recipe_.pick_position_mm(), v_motion_.speed_mm_s,
+                                v_motion_.accel_mm_s2);
+      }),
+      move_sv, "V_MOVE_TIMEOUT", "vertical axis did not reach position C");
+  const int grip = chain_.add_step(
+      "GRIP", act([this] {
+        issued_ = now_; rod_extend_.set(true); }, {}, [this] { rod_extend_.set(false); }),
+      rod_sv, "ROD_EXTEND_TIMEOUT", "push rod did not reach its grip stroke");
+  const int hold = chain_.add_step("HOLD");
+  const int rise = chain_.add_step(
+      "RISE",
+      act([this] {
+        issued_ = now_; vertical_.move_absolute(0.0, v_motion_.speed_mm_s, v_motion_.accel_mm_s2); },
+                  [this] {
+                    const auto s = vertical_.status();
+                    if (v_disagree_(s.done && !s.busy && !v_home_.get(), kDisagreeDelay, now_))
+                      raise("V_LOST_STEPS",
+                            "vertical axis raised by its pulses but I_V_HOME is open: lost steps or switch fault");
+                  }),
+      move_sv, "V_MOVE_TIMEOUT", "vertical axis did not rise to B");
+  const int back = chain_.add_step(
+      "RETURN",
+      act([this] {
+        issued_ = now_;
+                    horizontal_.move_absolute(0.0, h_motion_.speed_mm_s, h_motion_.accel_mm_s2);
+                    // The arm has left the tray with its last row: change trays while it drops.
+                    const bool last_row = row_ + 1 >= recipe_.rows;
+                    const bool more = trays_to_run_ == 0 || counters_.trays + 1 < trays_to_run_;
+                    if (last_row && more) {
+                      changing_tray_ = true;
+                      tray_left_ = false;
+                      tray_advance_.set(true);
+                    }
+                    spread_.move_absolute((recipe_.claws - 1) * (recipe_.cup_pitch_mm - recipe_.tray_pitch_mm),
+                                          s_motion_.speed_mm_s, s_motion_.accel_mm_s2);
+                  },
+                  [this] {
+                    const auto h = horizontal_.status();
+                    if (h_disagree_(h.done && !h.busy && !h_home_.get(), kDisagreeDelay, now_))
+                      raise("H_LOST_STEPS",
+                            "horizontal axis at A by its pulses but I_H_HOME is open: lost steps or switch fault");
+                    const auto s = spread_.status();
+                    if (spread_disagree_(s.done && !s.busy && !spread_open_.get(), kDisagreeDelay, now_))
+                      raise("SPREAD_LOST_STEPS",
+                            "claws spread by their pulses but I_SPREAD_OPEN is open: lost steps or switch fault");
+                  }),
+      move_sv, "H_MOVE_TIMEOUT", "arm did not return to A with the claws spread");
+  const int lower_drop = chain_.add_step(
+      "LOWER_DROP",
+      act([this] {
+        issued_ = now_;
+        vertical_.move_absolute(recipe_.drop_height_mm, v_motion_.speed_mm_s, v_motion_.accel_mm_s2);
+      }),
+      move_sv, "V_MOVE_TIMEOUT", "vertical axis did not reach the drop position");
+  const int release = chain_.add_step(
+      "RELEASE",
+      act([this] {
+        issued_ = now_; rod_retract_.set(true); }, {}, [this] { rod_retract_.set(false); }),
+      rod_sv, "ROD_RETRACT_TIMEOUT", "push rod did not retract (I_ROD_RETRACTED)");
+  const int drop_dwell = chain_.add_step("DROP_DWELL");
+  const int gather = chain_.add_step(
+      "GATHER",
+      act([this] {
+            issued_ = now_;
+            // The claws gather while the arm rises and travels to the next row; LOWER waits for them.
+            spread_.move_absolute(0.0, s_motion_.speed_mm_s, s_motion_.accel_mm_s2);
+            vertical_.move_absolute(0.0, v_motion_.speed_mm_s, v_motion_.accel_mm_s2);
+          },
+          [this] {
+            const auto v = vertical_.status();
+            if (v_disagree_(v.done && !v.busy && !v_home_.get(), kDisagreeDelay, now_))
+              raise("V_LOST_STEPS",
+                    "vertical axis raised by its pulses but I_V_HOME is open: lost steps or switch fault");
+          }),
+      move_sv, "V_MOVE_TIMEOUT", "arm did not rise after the drop");
+  const int row_done = chain_.add_step("ROW_DONE", act([this] {
+                                         ++counters_.rows;
+                                         ++row_;
+                                         current_.end = now_;
+                                         cycles_.push_back(current_);
+                                         if (row_ >= recipe_.rows) {
+                                           ++counters_.trays;
+                                           row_ = 0;
+                                           if (trays_to_run_ > 0 && counters_.trays >= trays_to_run_)
+                                             finished_ = true;
+                                         }
+                                       }));
+  wait_step_ = chain_.add_step("WAIT_CYCLE");
+
+  // IDLE -> homing -> READY
+  chain_.add_transition(idle_step_, homing.first,
+                        {{"start", [this] { return running_; }}});
+  chain_.add_transition(homing.last, ready_step_, {{"homed", [this] { return homing_.homed(); }}});
+  chain_.add_transition(ready_step_, check,
+                        {{"running", [this] { return running_ && !finished_; }},
+                         {"I_SPREAD_GATHERED", [this] { return gathered_.get(); }},
+                         {"I_V_HOME", [this] { return v_home_.get(); }}});
+  chain_.add_transition(check, to_row,
+                        {{"tray changed", [this] { return !changing_tray_; }},
+                         {"I_TRAY_PRESENT", [this] { return tray_present_.get(); }},
+                         {"I_TRAY_INDEXED", [this] { return tray_indexed_.get(); }}});
+  chain_.add_transition(to_row, lower,
+                        {{"horizontal done", done(horizontal_)},
+                         {"spread done", done(spread_)},
+                         {"I_SPREAD_GATHERED", [this] { return gathered_.get(); }}});
+  chain_.add_transition(lower, grip, {{"vertical done", done(vertical_)}});
+  chain_.add_transition(
+      grip, hold,
+      {{"AI_ROD_MM >= stroke", [this] {
+          return rod_mm_.get() >= recipe_.rod_stroke_mm() - recipe_.rod_coast_mm || rod_extended_.get();
+        }}});
+  chain_.add_transition(hold, rise, {{"grip dwell", [this] {
+                                        return chain_.elapsed() >= hal::from_seconds(recipe_.grip_dwell_s);
+                                      }}});
+  chain_.add_transition(rise, back,
+                        {{"vertical done", done(vertical_)}, {"I_V_HOME", [this] { return v_home_.get(); }}});
+  chain_.add_transition(back, lower_drop,
+                        {{"horizontal done", done(horizontal_)},
+                         {"spread done", done(spread_)},
+                         {"I_H_HOME", [this] { return h_home_.get(); }},
+                         {"I_SPREAD_OPEN", [this] { return spread_open_.get(); }}});
+  chain_.add_transition(lower_drop, release, {{"vertical done", done(vertical_)}});
+  chain_.add_transition(release, drop_dwell,
+                        {{"I_ROD_RETRACTED", [this] { return rod_retracted_.get(); }}});
+  chain_.add_transition(drop_dwell, gather, {{"drop dwell", [this] {
+                                                return chain_.elapsed() >= hal::from_seconds(recipe_.drop_dwell_s);
+                                              }}});
+  chain_.add_transition(gather, row_done,
+                        {{"vertical done", done(vertical_)}, {"I_V_HOME", [this] { return v_home_.get(); }}});
+  // Alternative branches out of ROW_DONE, in priority order.
+  chain_.add_transition(row_done, ready_step_, {{"finished", [this] { return finished_; }}});
+  chain_.add_transition(row_done, ready_step_,
+                        {{"stop or single cycle", [this] { return stopping_ || mode_ == Mode::single_cycle; }}});
+  chain_.add_transition(row_done, wait_step_, {{"next row", [] { return true; }}});
+  chain_.add_transition(wait_step_, ready_step_,
+                        {{"stop or single cycle", [this] { return stopping_ || mode_ == Mode::single_cycle; }}});
+  chain_.add_transition(wait_step_, check, {{"cycle timer", [this] {
+                                               return now_ >= slot_ + hal::from_seconds(recipe_.cycle_period_s());
+                                             }}});
+}
+
+void FeederProgram::record_step_time(Duration now) {
+  const int active = chain_.active();
+  if (active != last_step_) {
+    if (last_step_ >= 0) {
+      current_.step_s[chain_.steps()[static_cast<std::size_t>(last_step_)].name] +=
+          hal::to_seconds(now - step_entered_);
+    }
+    last_step_ = active;
+    step_entered_ = now;
+  }
+}
+
+void FeederProgram::update(Duration now, Duration period) {
+  now_ = now;
+  homing_.set_now(now);
+
+  const bool start = start_edge_(start_button_.get()) || start_request_;
+  const bool stop = stop_edge_(stop_button_.get()) || stop_request_;
+  const bool reset = reset_edge_(reset_button_.get()) || reset_request_;
+  start_request_ = stop_request_ = reset_request_ = false;
+
+  if (!estop_ok_.get())
+    raise("ESTOP", "emergency stop: the E-stop chain is open (I_ESTOP_OK)");
+  else if (alarms_.is_active("ESTOP"))
+    alarms_.clear("ESTOP");
+
+  if (alarms_.any_active() || in_fault_) {
+    if (!in_fault_) {
+      // Stop where we are: outputs to their safe state this very scan; the position is no
+      // longer trusted, so the machine must be homed again after the reset.
+      in_fault_ = true;
+      io_.enter_safe_state();
+      for (auto* q : {&rod_extend_, &rod_retract_, &drives_enable_, &tray_advance_}) q->set(false);
+      running_ = stopping_ = changing_tray_ = false;
+      homing_.clear();
+      have_slot_ = false;
+      chain_.jump(idle_step_);
+    }
+    // Supervision and disagreement alarms describe a step that is no longer active.
+    for (const auto& a : std::vector<firmware::Alarm>(alarms_.list()))
+      if (a.active && a.name != "ESTOP" && a.name != "HAL_FAULT" && a.name != "SCAN_WATCHDOG")
+        alarms_.clear(a.name);
+    if (reset) {
+      alarms_.acknowledge_all();
+      if (!alarms_.any_active()) {
+        in_fault_ = false;
+        io_.leave_safe_state();
+      }
+    }
+    lamp_run_.set(false);
+    lamp_fault_.set(true);
+    return;
+  }
+
+  if (start && mode_ != Mode::manual) {
+    running_ = true;
+    stopping_ = false;
+  }
+  if (stop) {
+    stopping_ = true;
+    if (chain_.is_active(ready_step_) || chain_.is_active(idle_step_)) running_ = false;
+  }
+  if (chain_.is_active(ready_step_) && stopping_) {
+    running_ = false;
+    stopping_ = false;
+  }
+  if (changing_tray_) {
+    // The changer runs beside the sequence: the old tray leaves, the stop catches the next.
+    if (!tray_indexed_.get()) tray_left_ = true;
+    if (tray_left_ && tray_indexed_.get() && tray_present_.get()) {
+      tray_advance_.set(false);
+      changing_tray_ = false;
+      ++counters_.tray_changes;
+    }
+  }
+  chain_.update(now, period, alarms_);
+  if (chain_.is_active(ready_step_) && (mode_ == Mode::single_cycle || finished_)) running_ = false;
+  record_step_time(now);
+  lamp_run_.set(running_);
+  lamp_fault_.set(false);
+}
+
+void FeederProgram::on_fault(Duration) {
+  running_ = false;
+}
+
+}  // namespace rowfeed::sequences

@@ -1,0 +1,220 @@
+// `rowfeed cycletest`: the field trial of seed 000 (its Table 7) in simulation.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "commands.hpp"
+#include "cycle_run.hpp"
+
+namespace rowfeed::tools {
+
+namespace {
+
+struct Options {
+  CommonOptions common;
+  CycleTestOptions test;
+  std::vector<double> rates{16, 20, 24};
+  std::string json_file;
+  bool max_rate = false;
+  int seeds = 1;
+  bool progress = true;
+};
+
+// seed 000 Table 7: 72-cell cucumber, 2 trays per group.
+struct PaperRow { double rate; int cells, seedlings, s1, s2, s3; double s_pct; };
+constexpr PaperRow kPaper[] = {{16, 144, 138, 0, 1, 0, 99.28}, {20, 144, 140, 1, 0, 2, 97.86},
+                               {24, 144, 141, 1, 0, 4, 96.45}};
+
+nlohmann::json to_json(const RateResult& r) {
+  nlohmann::json j = {{"rate_per_min", r.rate_per_min},
+                      {"cycle_s", std::round(r.cycle_s * 1e4) / 1e4},
+                      {"achieved_rate_per_min", std::round(r.achieved_rate_per_min * 100) / 100},
+                      {"cells", r.cells},
+                      {"seedlings", r.seedlings},
+                      {"pick_failures", r.pick_failures},
+                      {"broken", r.broken},
+                      {"drop_failures", r.drop_failures},
+                      {"success_pct", std::round(r.success_pct * 100) / 100},
+                      {"rows", r.rows},
+                      {"late_cycles", r.late_cycles},
+                      {"sim_s", r.sim_s}};
+  if (!r.limited_by.empty()) j["limited_by"] = r.limited_by;
+  // The tray map: every cell's fate, for plots and for checking a run by hand.
+  nlohmann::json cells = nlohmann::json::array();
+  for (const auto& c : r.cells_detail)
+    cells.push_back({{"tray", c.tray}, {"row", c.row}, {"column", c.column}, {"fate", plant::to_string(c.fate)},
+                     {"grip_n", std::round(c.pick.grip_force_n * 1000) / 1000},
+                     {"pull_n", std::round(c.pick.pull_out_force_n * 1000) / 1000},
+                     {"landing_error_mm", std::round(c.landing_error_mm * 100) / 100},
+                     {"swing_deg", std::round(c.swing_deg * 100) / 100}});
+  j["cells_detail"] = cells;
+  nlohmann::json cycles = nlohmann::json::array();
+  for (const auto& c : r.cycles) {
+    nlohmann::json steps = nlohmann::json::object();
+    for (const auto& [name, sec] : c.step_s) steps[name] = std::round(sec * 1e4) / 1e4;
+    cycles.push_back({{"tray", c.tray}, {"row", c.row}, {"start_s", hal::to_seconds(c.start)},
+                      {"end_s", hal::to_seconds(c.end)}, {"late_s", hal::to_seconds(c.late)}, {"steps", steps}});
+  }
+  j["cycles"] = cycles;
+  if (r.alarm) j["alarm"] = *r.alarm;
+  return j;
+}
+
+Progress progress_bar(bool enabled, double rate) {
+  if (!enabled || !isatty(STDERR_FILENO)) return {};
+  return [rate](int done, int total) {
+    const int width = 30;
+    const int filled = total ? width * done / total : width;
+    std::fprintf(stderr, "\r%4.0f/min [%.*s%*s] %d/%d rows", rate, filled,
+                 "##############################", width - filled, "", done, total);
+    if (done >= total) std::fprintf(stderr, "\r%*s\r", 60, "");
+    std::fflush(stderr);
+  };
+}
+
+void print_table(const std::vector<RateResult>& rows, const Options& o) {
+  std::printf("cycle test: %d-cell trays x %d, seed %llu, plug model %s\n", o.test.tray_cells,
+              o.test.trays, static_cast<unsigned long long>(o.test.seed), o.test.plug.c_str());
+  std::printf("%-9s %7s %9s %6s %10s %6s %6s %6s %8s\n", "rate/min", "cycle_s", "achieved", "cells",
+              "seedlings", "S1", "S2", "S3", "S %");
+  for (const auto& r : rows) {
+    std::printf("%-9.1f %7.3f %9.2f %6d %10d %6d %6d %6d %8.2f\n", r.rate_per_min, r.cycle_s,
+                r.achieved_rate_per_min, r.cells, r.seedlings, r.pick_failures, r.broken,
+                r.drop_failures, r.success_pct);
+  }
+  if (o.test.tray_cells == 72) {
+    std::printf("paper (seed 000 Table 7, 72-cell cucumber, 2 trays per rate):\n");
+    for (const auto& p : kPaper)
+      std::printf("%-9.1f %7.3f %9s %6d %10d %6d %6d %6d %8.2f\n", p.rate, 60.0 / p.rate, "-", p.cells,
+                  p.seedlings, p.s1, p.s2, p.s3, p.s_pct);
+  }
+  std::printf("S1 not picked, S2 broken plug, S3 missed the cup; S %% = success over seedlings present\n");
+  for (const auto& r : rows) {
+    if (r.late_cycles > 0)
+      std::printf("warning: at %.1f/min %d of %d rows started late; bottleneck: %s\n", r.rate_per_min,
+                  r.late_cycles, r.rows, r.limited_by.c_str());
+    if (r.alarm) std::printf("ALARM at %.1f/min: %s\n", r.rate_per_min, r.alarm->c_str());
+  }
+}
+
+// Highest rate whose every row keeps its slot: step up by 1/min, then halve the step.
+std::pair<double, std::string> find_max_rate(const Options& o) {
+  CycleTestOptions t = o.test;
+  t.trays = 1;
+  auto keeps_up = [&](double rate, std::string* why) {
+    const RateResult r = run_cycle_test(o.common, t, rate);
+    if (why) *why = r.limited_by.empty() ? (r.alarm ? *r.alarm : "") : r.limited_by;
+    return !r.alarm && r.late_cycles == 0;
+  };
+  std::string why;
+  double lo = 16.0;
+  if (!keeps_up(lo, &why)) return {0.0, why};
+  double step = 4.0, hi = lo;
+  while (step >= 0.125) {
+    if (keeps_up(hi + step, &why)) {
+      hi += step;
+      lo = hi;
+    } else {
+      step /= 2;
+    }
+    if (hi > 200) break;
+  }
+  keeps_up(lo + 0.125, &why);  // name what stops the next rate up
+  return {lo, why};
+}
+
+void run(Options& o) {
+  if (o.max_rate) {
+    const auto [rate, why] = find_max_rate(o);
+    std::printf("max rate: %.2f picks/min on the %d-cell recipe (every row in its slot)\n", rate,
+                o.test.tray_cells);
+    std::printf("limited by: %s\n", why.empty() ? "-" : why.c_str());
+    if (!o.json_file.empty()) {
+      std::ofstream(o.json_file) << nlohmann::json{{"tray", o.test.tray_cells},
+                                                   {"seed", o.test.seed},
+                                                   {"plug", o.test.plug},
+                                                   {"max_rate_per_min", rate},
+                                                   {"limited_by", why}}
+                                        .dump(2)
+                                 << "\n";
+    }
+    return;
+  }
+  if (o.seeds > 1) {
+    std::printf("%d seeds from %llu, %d-cell trays x %d: mean over seeds\n", o.seeds,
+                static_cast<unsigned long long>(o.test.seed), o.test.tray_cells, o.test.trays);
+    std::printf("%-9s %9s %8s %8s %8s %8s\n", "rate/min", "mean S %", "min S %", "S1/run", "S2/run", "S3/run");
+    nlohmann::json jr = nlohmann::json::array();
+    for (double rate : o.rates) {
+      double sum = 0, mn = 100, s1 = 0, s2 = 0, s3 = 0;
+      for (int k = 0; k < o.seeds; ++k) {
+        CycleTestOptions t = o.test;
+        t.seed = o.test.seed + static_cast<std::uint64_t>(k);
+        const RateResult r = run_cycle_test(o.common, t, rate);
+        sum += r.success_pct;
+        mn = std::min(mn, r.success_pct);
+        s1 += r.pick_failures;
+        s2 += r.broken;
+        s3 += r.drop_failures;
+      }
+      const double n = o.seeds;
+      std::printf("%-9.1f %9.2f %8.2f %8.2f %8.2f %8.2f\n", rate, sum / n, mn, s1 / n, s2 / n, s3 / n);
+      jr.push_back({{"rate_per_min", rate}, {"mean_success_pct", sum / n}, {"min_success_pct", mn},
+                    {"pick_failures_per_run", s1 / n}, {"broken_per_run", s2 / n},
+                    {"drop_failures_per_run", s3 / n}});
+    }
+    if (!o.json_file.empty())
+      std::ofstream(o.json_file) << nlohmann::json{{"tray", o.test.tray_cells}, {"seed", o.test.seed},
+                                                   {"seeds", o.seeds}, {"plug", o.test.plug}, {"rates", jr}}
+                                        .dump(2)
+                                 << "\n";
+    return;
+  }
+  std::vector<RateResult> results;
+  for (double rate : o.rates)
+    results.push_back(run_cycle_test(o.common, o.test, rate, progress_bar(o.progress, rate)));
+  print_table(results, o);
+  if (!o.json_file.empty()) {
+    nlohmann::json j = {{"tray", o.test.tray_cells}, {"seed", o.test.seed}, {"plug", o.test.plug},
+                        {"trays", o.test.trays}, {"rates", nlohmann::json::array()}};
+    for (const auto& r : results) j["rates"].push_back(to_json(r));
+    std::ofstream out(o.json_file);
+    if (!out) throw hal::ConfigError("--json " + o.json_file + ": cannot write");
+    out << j.dump(2) << "\n";
+  }
+  for (const auto& r : results)
+    if (r.alarm) throw CLI::RuntimeError(3);
+}
+
+}  // namespace
+
+void register_cycletest(CLI::App& app) {
+  auto o = std::make_shared<Options>();
+  auto* cmd = app.add_subcommand("cycletest", "the 16/20/24 picks-per-minute field trial in simulation");
+  add_common_options(*cmd, o->common);
+  cmd->add_option("--tray", o->test.tray_cells, "tray type: 72, 105 or 128")
+      ->check(CLI::IsMember({72, 105, 128}))
+      ->capture_default_str();
+  cmd->add_option("--rates", o->rates, "picks (rows) per minute, comma separated")
+      ->delimiter(',')
+      ->check(CLI::Range(0.5, 120.0))
+      ->capture_default_str();
+  cmd->add_option("--trays", o->test.trays, "trays per rate")->check(CLI::Range(1, 100))->capture_default_str();
+  cmd->add_option("--seed", o->test.seed, "seed of the run's one random generator")->capture_default_str();
+  cmd->add_option("--seeds", o->seeds, "run this many seeds (seed, seed+1, ...) and report means")
+      ->check(CLI::Range(1, 1000));
+  cmd->add_option("--plug", o->test.plug, "plug model: analytic")->capture_default_str();
+  cmd->add_option("--recipe", o->test.recipe_file, "recipe JSON (default config/recipes/tray<N>.json)");
+  cmd->add_option("--fault", o->test.faults, "inject a plant fault NAME:KIND[@SECONDS]");
+  cmd->add_option("--json", o->json_file, "write the results as JSON");
+  cmd->add_flag("--max-rate", o->max_rate, "find the highest rate the mechanics keep up with");
+  cmd->add_flag("!--no-progress", o->progress, "no progress bar");
+  cmd->callback([o] {
+    apply_log_level(o->common.log_level);
+    run(*o);
+  });
+}
+
+}  // namespace rowfeed::tools

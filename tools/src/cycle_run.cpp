@@ -1,0 +1,148 @@
+#include "cycle_run.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+
+#include "plant/analytic_plug.hpp"
+#include "plant/seedlings.hpp"
+#include "sequences/recipe.hpp"
+
+namespace rowfeed::tools {
+
+namespace {
+
+// Optional file config/plant_models.json: {"analytic_plug": {...}, "seedlings": {...}, "drop": {...}}.
+nlohmann::json plant_models(const CommonOptions& common) {
+  const std::string path = config_file(common, "plant_models.json");
+  if (!std::filesystem::exists(path)) return nlohmann::json::object();
+  return hal::load_json_file(path);
+}
+
+const char* step_motion(const std::string& step) {
+  static const std::map<std::string, const char*> what = {
+      {"TO_ROW", "horizontal travel to the row"},
+      {"LOWER", "vertical descent to C"},
+      {"GRIP", "push rod extension (grip)"},
+      {"RISE", "vertical rise to B"},
+      {"RETURN", "horizontal return to A with spreading"},
+      {"LOWER_DROP", "vertical descent to the drop"},
+      {"RELEASE", "push rod retraction (drop)"},
+      {"GATHER", "gathering the claws and rising"},
+      {"TRAY_CHANGE", "tray change"},
+      {"CHECK_TRAY", "tray check"}};
+  auto it = what.find(step);
+  return it == what.end() ? nullptr : it->second;
+}
+
+}  // namespace
+
+std::unique_ptr<plant::PlugModel> make_plug_model(const CommonOptions& common, const std::string& name) {
+  const auto models = plant_models(common);
+  if (name == "analytic") {
+    plant::AnalyticPlugParams p;
+    if (models.contains("analytic_plug"))
+      p = plant::AnalyticPlugParams::from_json(models["analytic_plug"],
+                                               config_file(common, "plant_models.json") + ": analytic_plug");
+    return std::make_unique<plant::AnalyticPlugModel>(p);
+  }
+  throw hal::ConfigError("--plug: unknown plug model '" + name + "' (analytic)");
+}
+
+std::string bottleneck(const std::vector<sequences::CycleRecord>& cycles, double cycle_s) {
+  std::map<std::string, double> total;
+  for (const auto& c : cycles)
+    for (const auto& [step, s] : c.step_s)
+      if (step_motion(step)) total[step] += s;
+  if (total.empty() || cycles.empty()) return {};
+  auto worst = std::max_element(total.begin(), total.end(),
+                                [](const auto& a, const auto& b) { return a.second < b.second; });
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%s (%s), %.2f s of a %.2f s cycle", worst->first.c_str(),
+                step_motion(worst->first), worst->second / static_cast<double>(cycles.size()), cycle_s);
+  return buf;
+}
+
+RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& opt,
+                          double rate_per_min, const Progress& progress) {
+  SimRig rig(common, SimRig::Options{opt.tray_cells, opt.trays, opt.seed, opt.faults});
+  sequences::Recipe recipe = opt.recipe_file.empty()
+                                 ? sequences::Recipe::for_tray(common.config_dir, opt.tray_cells)
+                                 : sequences::Recipe::load(opt.recipe_file);
+  if (recipe.tray_cells != opt.tray_cells)
+    throw hal::ConfigError("recipe '" + recipe.name + "' is for " + std::to_string(recipe.tray_cells) +
+                           "-cell trays, not " + std::to_string(opt.tray_cells));
+  recipe.rate_per_min = rate_per_min;
+
+  const auto models = plant_models(common);
+  const std::string models_path = config_file(common, "plant_models.json");
+  plant::SeedlingPopulation population;
+  if (models.contains("seedlings"))
+    population = plant::SeedlingPopulation::from_json(models["seedlings"], models_path + ": seedlings");
+  plant::DropParams drop;
+  if (models.contains("drop")) drop = plant::DropParams::from_json(models["drop"], models_path + ": drop");
+  auto plug = make_plug_model(common, opt.plug);
+  plant::SeedlingHandling handling(*plug, population, opt.seed, drop);
+  rig.backend->set_substep_observer([&handling](plant::Machine& m, double dt) { handling.observe(m, dt); });
+
+  sequences::FeederProgram program(recipe, *rig.image, *rig.io, rig.alarms, opt.trays);
+  firmware::CyclicTask task(firmware::TaskConfig{}, rig.clock, *rig.io, program, rig.alarms, rig.meter);
+  program.start();
+
+  const int rows_total = recipe.rows * opt.trays;
+  // Generous bound: homing plus three times the planned cycles; a run that needs more is late.
+  const double max_s = 30.0 + 3.0 * rows_total * recipe.cycle_period_s() + 10.0 * opt.trays;
+  int reported = -1;
+  task.run_until(
+      [&] {
+        if (progress && program.counters().rows != reported) {
+          reported = program.counters().rows;
+          progress(reported, rows_total);
+        }
+        return program.finished() || rig.alarms.any_active();
+      },
+      hal::from_seconds(max_s));
+
+  RateResult r;
+  r.rate_per_min = rate_per_min;
+  r.cycle_s = recipe.cycle_period_s();
+  const plant::Score s = handling.score();
+  r.cells = s.cells;
+  r.seedlings = s.seedlings;
+  r.pick_failures = s.not_picked;
+  r.broken = s.broken;
+  r.drop_failures = s.missed_cup;
+  r.success_pct = s.success_pct();
+  r.rows = program.counters().rows;
+  r.late_cycles = program.counters().late_cycles;
+  r.cycles = program.cycles();
+  r.cells_detail = handling.cells();
+  if (r.cycles.size() >= 2) {
+    const double span = hal::to_seconds(r.cycles.back().start - r.cycles.front().start);
+    r.achieved_rate_per_min = span > 0 ? 60.0 * static_cast<double>(r.cycles.size() - 1) / span : 0.0;
+  }
+  if (r.late_cycles > 0) r.limited_by = bottleneck(r.cycles, r.cycle_s);
+  r.sim_s = hal::to_seconds(task.now());
+  r.scans = task.stats().scans;
+  r.substeps = rig.backend->substeps();
+  if (auto a = rig.alarms.first_active()) {
+    const auto& st = rig.backend->state();
+    char lost[200];
+    std::snprintf(lost, sizeof lost, " [lost steps h %lld v %lld s %lld; positions h %.2f v %.2f s %.2f mm]",
+                  static_cast<long long>(st.horizontal.lost_steps), static_cast<long long>(st.vertical.lost_steps),
+                  static_cast<long long>(st.spread.lost_steps), st.horizontal.position_mm,
+                  st.vertical.position_mm, st.spread.position_mm);
+    r.alarm = a->name + ": " + a->text + lost;
+  }
+  else if (!program.finished())
+  {
+    std::string waiting;
+    for (const auto& t : program.chain().why())
+      if (!t.value) waiting += (waiting.empty() ? "" : ", ") + t.term;
+    r.alarm = "TIMEOUT: the run did not finish in " + std::to_string(static_cast<int>(max_s)) +
+              " s simulated; stuck in step " + program.chain().active_name() + " waiting for " + waiting;
+  }
+  return r;
+}
+
+}  // namespace rowfeed::tools
