@@ -25,6 +25,11 @@ double plug_mean_compression_force_n(double x) {
   return std::max(0.0, mean);
 }
 
+double grip_force_n(double f_n, double s_j_mm2, double alpha_deg, double mu, double s_y_mm2) {
+  const double a = alpha_deg * kDeg;
+  return 2.0 * f_n * s_j_mm2 * (mu * std::cos(a) + std::sin(a)) / s_y_mm2;
+}
+
 AnalyticPlugParams AnalyticPlugParams::from_json(const nlohmann::json& j, const std::string& where) {
   AnalyticPlugParams p;
   if (!j.is_object()) throw hal::ConfigError(where + ": expected an object");
@@ -73,13 +78,11 @@ PickOutcome AnalyticPlugModel::pick(const PickConditions& c, const Seedling& s) 
     if (p.tip_depth_mm > deepest->tip_depth_mm) deepest = &p;
   const double depth = std::max(0.0, deepest->tip_depth_mm);
   const double x_tip = std::max(0.0, entry_gap - deepest->tip_gap_mm);
-  const double alpha = deepest->needle_angle_deg * kDeg;
 
   // Grip, seed 001 eq. 13, with the plug's stiffness scaled by its roots.
   const double f_plug = s.root_binding * plug_mean_compression_force_n(x_tip);
   const double s_j = p_.grip_area_per_mm_mm2 * depth;
-  out.grip_force_n = 2.0 * f_plug * s_j * (p_.friction * std::cos(alpha) + std::sin(alpha)) /
-                     p_.compressed_area_mm2;
+  out.grip_force_n = grip_force_n(f_plug, s_j, deepest->needle_angle_deg, p_.friction, p_.compressed_area_mm2);
   // The plug holds to its cell over the wall: scale the 72-cell figure by the wall's size.
   const double wall = (c.cell_top_mm + c.cell_bottom_mm) * c.cell_depth_mm / ((42.0 + 18.5) * 44.0);
   out.pull_out_force_n =

@@ -137,6 +137,7 @@ void SeedlingHandling::start_pick(const Machine& m) {
     const bool over = aligned && i < st.claw_lateral_mm.size() &&
                       std::abs(st.claw_lateral_mm[i] - cell.y_mm) < lay.cell_top_mm / 2 - 2.0;
     const std::size_t idx = tray_base_ + static_cast<std::size_t>(row * lay.columns + static_cast<int>(i));
+    if (idx < cells_.size()) cells_[idx].decided = true;
     c.cell = idx < cells_.size() && cells_[idx].fate == Fate::pending ? static_cast<int>(idx) : -1;
     if (c.cell >= 0 && !over) {
       // Needles on the tray web: the plug stays in its cell.
@@ -286,7 +287,7 @@ void SeedlingHandling::release(const Machine& m) {
 Score SeedlingHandling::score() const {
   Score s;
   for (const auto& c : cells_) {
-    if (c.fate == Fate::pending) continue;
+    if (!c.decided || c.fate == Fate::pending) continue;
     ++s.cells;
     if (c.fate == Fate::empty) continue;
     ++s.seedlings;

@@ -5,12 +5,21 @@
 #include <algorithm>
 #include <cmath>
 
+#include <spdlog/spdlog.h>
+
 namespace rowfeed::sequences {
 
 using firmware::Term;
 using namespace std::chrono_literals;
 
 namespace {
+// The layer's logger (created by the tools with the level from the command line).
+void log_warn(const std::string& what) {
+  if (auto l = spdlog::get("sequences")) l->warn(what);
+}
+void log_info(const std::string& what) {
+  if (auto l = spdlog::get("sequences")) l->info(what);
+}
 // An axis whose pulses say "arrived" must see its switch within this time.
 constexpr Duration kDisagreeDelay = 30ms;
 }  // namespace
@@ -123,11 +132,17 @@ void FeederProgram::build() {
           slot_ = std::max(due, now_);
           if (late > 2ms) ++counters_.late_cycles;
         }
-        current_ = CycleRecord{counters_.trays, row_, now_, {}, late, {}};
+        current_ = CycleRecord{counters_.trays, row_, now_, {}, late, std::move(between_rows_)};
+        between_rows_.clear();
         horizontal_.move_absolute(recipe_.first_row_x_mm + row_ * recipe_.row_pitch_mm,
                                   h_motion_.speed_mm_s, h_motion_.accel_mm_s2);
       },
       [this] {
+        // Plausibility: at a tray row by its pulses, the home switch must have let go.
+        const auto h = horizontal_.status();
+        if (h_disagree_(now_ > issued_ && h.done && !h.busy && h_home_.get(), kDisagreeDelay, now_))
+          raise("H_LOST_STEPS",
+                "horizontal axis at the tray row by its pulses but I_H_HOME is still closed: the carriage did not move");
         const auto s = spread_.status();
         if (spread_disagree_(now_ > issued_ && s.done && !s.busy && !gathered_.get(), kDisagreeDelay, now_))
           raise("SPREAD_LOST_STEPS",
@@ -216,6 +231,7 @@ void FeederProgram::build() {
   const int row_done = chain_.add_step("ROW_DONE", act([this] {
                                          ++counters_.rows;
                                          ++row_;
+                                         if (mode_ == Mode::single_cycle) stopping_ = true;
                                          current_.end = now_;
                                          cycles_.push_back(current_);
                                          if (row_ >= recipe_.rows) {
@@ -241,6 +257,7 @@ void FeederProgram::build() {
                          {"I_TRAY_INDEXED", [this] { return tray_indexed_.get(); }}});
   chain_.add_transition(to_row, lower,
                         {{"horizontal done", done(horizontal_)},
+                         {"not I_H_HOME", [this] { return !h_home_.get(); }},
                          {"spread done", done(spread_)},
                          {"I_SPREAD_GATHERED", [this] { return gathered_.get(); }}});
   chain_.add_transition(lower, grip, {{"vertical done", done(vertical_)}});
@@ -283,8 +300,11 @@ void FeederProgram::record_step_time(Duration now) {
   const int active = chain_.active();
   if (active != last_step_) {
     if (last_step_ >= 0) {
-      current_.step_s[chain_.steps()[static_cast<std::size_t>(last_step_)].name] +=
-          hal::to_seconds(now - step_entered_);
+      // Time spent between rows (waiting for the slot or for a tray) belongs to the next row.
+      const std::string& name = chain_.steps()[static_cast<std::size_t>(last_step_)].name;
+      auto& into = (name == "WAIT_CYCLE" || name == "CHECK_TRAY" || name == "READY") ? between_rows_
+                                                                                     : current_.step_s;
+      into[name] += hal::to_seconds(now - step_entered_);
     }
     last_step_ = active;
     step_entered_ = now;
@@ -311,6 +331,9 @@ void FeederProgram::update(Duration now, Duration period) {
       // longer trusted, so the machine must be homed again after the reset.
       in_fault_ = true;
       io_.enter_safe_state();
+      if (auto a = alarms_.first_active())
+        log_warn("alarm " + a->name + " at " + std::to_string(hal::to_seconds(now)) + " s in step " +
+                 chain_.active_name() + ": " + a->text);
       for (auto* q : {&rod_extend_, &rod_retract_, &drives_enable_, &tray_advance_}) q->set(false);
       running_ = stopping_ = changing_tray_ = false;
       homing_.clear();
@@ -352,10 +375,11 @@ void FeederProgram::update(Duration now, Duration period) {
       tray_advance_.set(false);
       changing_tray_ = false;
       ++counters_.tray_changes;
+      log_info("tray changed at " + std::to_string(hal::to_seconds(now)) + " s");
     }
   }
   chain_.update(now, period, alarms_);
-  if (chain_.is_active(ready_step_) && (mode_ == Mode::single_cycle || finished_)) running_ = false;
+  if (chain_.is_active(ready_step_) && finished_) running_ = false;
   record_step_time(now);
   lamp_run_.set(running_);
   lamp_fault_.set(false);

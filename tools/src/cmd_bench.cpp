@@ -6,7 +6,9 @@
 #include <vector>
 
 #include "app.hpp"
+#include "cmd_dem.hpp"
 #include "commands.hpp"
+#include "cycle_run.hpp"
 #include "sequences/homing.hpp"
 
 namespace rowfeed::tools {
@@ -53,12 +55,41 @@ void bench_scan(const BenchOptions& o) {
               sim_s, o.repeats);
 }
 
+// The whole 72-cell, 2-tray table at 16/20/24/min with the analytic plug.
+void bench_cycletest(const BenchOptions& o) {
+  std::vector<double> walls, ratios;
+  double sim_s = 0;
+  std::uint64_t scans = 0, substeps = 0;
+  for (int r = 0; r < o.repeats; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    sim_s = 0;
+    scans = substeps = 0;
+    for (double rate : {16.0, 20.0, 24.0}) {
+      const RateResult res = run_cycle_test(o.common, CycleTestOptions{}, rate);
+      sim_s += res.sim_s;
+      scans += res.scans;
+      substeps += res.substeps;
+    }
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    walls.push_back(wall);
+    ratios.push_back(sim_s / wall);
+    std::printf("run %d: the 16/20/24 table (%.1f s simulated) in %.3f s wall = %.0fx real time\n", r + 1,
+                sim_s, wall, sim_s / wall);
+  }
+  std::printf("72-cell, 2 trays, analytic plug: median %.3f s wall for the table, %.0fx real time (%d runs)\n",
+              median(walls), median(ratios), o.repeats);
+  std::printf("sim_s_per_wall_s=%.0f table_wall_s=%.3f sim_s=%.2f scans=%llu substeps=%llu repeats=%d\n",
+              median(ratios), median(walls), sim_s, static_cast<unsigned long long>(scans),
+              static_cast<unsigned long long>(substeps), o.repeats);
+}
+
 }  // namespace
 
 void register_bench(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "performance figures (not tests)");
   bench->require_subcommand(1);
   auto o = std::make_shared<BenchOptions>();
+  register_bench_dem(*bench);
   auto* scan = bench->add_subcommand("scan", "simulated seconds per wall second of the homing run");
   add_common_options(*scan, o->common);
   scan->add_option("--repeats", o->repeats, "runs; the median is reported")
@@ -67,6 +98,15 @@ void register_bench(CLI::App& app) {
   scan->callback([o] {
     apply_log_level(o->common.log_level);
     bench_scan(*o);
+  });
+  auto* cyc = bench->add_subcommand("cycletest", "wall time of the 72-cell 16/20/24 cycle-test table");
+  add_common_options(*cyc, o->common);
+  cyc->add_option("--repeats", o->repeats, "runs; the median is reported")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  cyc->callback([o] {
+    apply_log_level(o->common.log_level);
+    bench_cycletest(*o);
   });
 }
 

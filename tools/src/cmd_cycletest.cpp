@@ -205,7 +205,9 @@ void register_cycletest(CLI::App& app) {
   cmd->add_option("--seed", o->test.seed, "seed of the run's one random generator")->capture_default_str();
   cmd->add_option("--seeds", o->seeds, "run this many seeds (seed, seed+1, ...) and report means")
       ->check(CLI::Range(1, 1000));
-  cmd->add_option("--plug", o->test.plug, "plug model: analytic")->capture_default_str();
+  cmd->add_option("--plug", o->test.plug, "plug model: analytic, dem (particles, slow), surrogate (table fitted from dem)")
+      ->check(CLI::IsMember({"analytic", "dem", "surrogate"}))
+      ->capture_default_str();
   cmd->add_option("--recipe", o->test.recipe_file, "recipe JSON (default config/recipes/tray<N>.json)");
   cmd->add_option("--fault", o->test.faults, "inject a plant fault NAME:KIND[@SECONDS]");
   cmd->add_option("--json", o->json_file, "write the results as JSON");

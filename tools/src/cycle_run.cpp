@@ -5,6 +5,7 @@
 #include <map>
 
 #include "plant/analytic_plug.hpp"
+#include "plant/dem/dem_plug_model.hpp"
 #include "plant/seedlings.hpp"
 #include "sequences/recipe.hpp"
 
@@ -30,7 +31,7 @@ const char* step_motion(const std::string& step) {
       {"RELEASE", "push rod retraction (drop)"},
       {"GATHER", "gathering the claws and rising"},
       {"TRAY_CHANGE", "tray change"},
-      {"CHECK_TRAY", "tray check"}};
+      {"CHECK_TRAY", "waiting for the next tray"}};
   auto it = what.find(step);
   return it == what.end() ? nullptr : it->second;
 }
@@ -46,18 +47,49 @@ std::unique_ptr<plant::PlugModel> make_plug_model(const CommonOptions& common, c
                                                config_file(common, "plant_models.json") + ": analytic_plug");
     return std::make_unique<plant::AnalyticPlugModel>(p);
   }
-  throw hal::ConfigError("--plug: unknown plug model '" + name + "' (analytic)");
+  if (name == "dem") return std::make_unique<plant::dem::DemPlugModel>();
+  if (name == "surrogate")
+    return std::make_unique<plant::dem::SurrogatePlugModel>(plant::dem::SurrogatePlugModel::load(
+        (std::filesystem::path(common.config_dir) / ".." / "data" / "surrogate_72.json").string()));
+  throw hal::ConfigError("--plug: unknown plug model '" + name + "' (analytic, dem, surrogate)");
 }
 
 std::string bottleneck(const std::vector<sequences::CycleRecord>& cycles, double cycle_s) {
+  if (cycles.empty()) return {};
+  // A late row is late because the row before it, or the wait for a tray, took longer than
+  // the slot. Name the step that ran most over its usual (median) time in those rows; when
+  // every row is alike (the rate is simply too high), the longest motion step.
+  std::map<std::string, std::vector<double>> times;
+  for (const auto& c : cycles)
+    for (const auto& [step, sec] : c.step_s) times[step].push_back(sec);
+  std::map<std::string, double> median;
+  for (auto& [step, v] : times) {
+    std::sort(v.begin(), v.end());
+    median[step] = v[v.size() / 2];
+  }
+  std::map<std::string, double> excess;
+  int late = 0;
+  for (std::size_t i = 0; i < cycles.size(); ++i) {
+    if (cycles[i].late <= std::chrono::milliseconds(2)) continue;
+    ++late;
+    for (std::size_t k : {i, i > 0 ? i - 1 : i})
+      for (const auto& [step, sec] : cycles[k].step_s) excess[step] += sec - median[step];
+  }
+  char buf[200];
+  auto worst_excess = std::max_element(excess.begin(), excess.end(),
+                                       [](const auto& a, const auto& b) { return a.second < b.second; });
+  if (late > 0 && worst_excess != excess.end() && worst_excess->second > 0.02 * late && step_motion(worst_excess->first)) {
+    std::snprintf(buf, sizeof buf, "%s (%s), %.2f s over its usual time in the late rows",
+                  worst_excess->first.c_str(), step_motion(worst_excess->first), worst_excess->second / late);
+    return buf;
+  }
   std::map<std::string, double> total;
   for (const auto& c : cycles)
-    for (const auto& [step, s] : c.step_s)
-      if (step_motion(step)) total[step] += s;
-  if (total.empty() || cycles.empty()) return {};
+    for (const auto& [step, sec] : c.step_s)
+      if (step_motion(step) && step != "CHECK_TRAY") total[step] += sec;
+  if (total.empty()) return {};
   auto worst = std::max_element(total.begin(), total.end(),
                                 [](const auto& a, const auto& b) { return a.second < b.second; });
-  char buf[160];
   std::snprintf(buf, sizeof buf, "%s (%s), %.2f s of a %.2f s cycle", worst->first.c_str(),
                 step_motion(worst->first), worst->second / static_cast<double>(cycles.size()), cycle_s);
   return buf;
@@ -121,7 +153,21 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
     const double span = hal::to_seconds(r.cycles.back().start - r.cycles.front().start);
     r.achieved_rate_per_min = span > 0 ? 60.0 * static_cast<double>(r.cycles.size() - 1) / span : 0.0;
   }
-  if (r.late_cycles > 0) r.limited_by = bottleneck(r.cycles, r.cycle_s);
+  if (r.late_cycles > 0) {
+    r.limited_by = bottleneck(r.cycles, r.cycle_s);
+    // Name the axes the rate pushed to their limits: they no longer speed up with it.
+    std::string capped;
+    const std::pair<const char*, std::pair<const sequences::AxisMotion*, const sequences::AxisMotion*>> axes[] = {
+        {"horizontal", {&recipe.horizontal, &recipe.horizontal_limit}},
+        {"vertical", {&recipe.vertical, &recipe.vertical_limit}},
+        {"spread", {&recipe.spread, &recipe.spread_limit}}};
+    for (const auto& [name, m] : axes) {
+      const auto at = recipe.at_rate(*m.first, *m.second);
+      if (at.speed_mm_s >= m.second->speed_mm_s || at.accel_mm_s2 >= m.second->accel_mm_s2)
+        capped += std::string(capped.empty() ? "" : ", ") + name;
+    }
+    if (!capped.empty()) r.limited_by += "; at their speed/acceleration limits: " + capped;
+  }
   r.sim_s = hal::to_seconds(task.now());
   r.scans = task.stats().scans;
   r.substeps = rig.backend->substeps();

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cmd_dem.hpp"
 #include "commands.hpp"
 #include "hal/config_error.hpp"
 
@@ -14,6 +15,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "rowfeed 0.1.0");
   rowfeed::tools::register_run(app);
   rowfeed::tools::register_cycletest(app);
+  rowfeed::tools::register_dem_commands(app);
   rowfeed::tools::register_bench(app);
   try {
     app.parse(argc, argv);

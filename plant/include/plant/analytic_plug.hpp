@@ -44,6 +44,9 @@ struct AnalyticPlugParams {
 double plug_compression_force_n(double x_mm);
 /// Mean of eq. 12 over a deformation growing linearly from 0 to x_tip_mm, N (>= 0).
 double plug_mean_compression_force_n(double x_tip_mm);
+/// seed 001 eq. (13): the pull the needles can hold, F_L = 2 F S_J (mu cos a + sin a) / S_Y, N.
+double grip_force_n(double compression_force_n, double grip_area_mm2, double alpha_deg, double friction,
+                    double compressed_area_mm2);
 
 class AnalyticPlugModel : public PlugModel {
  public:

@@ -45,6 +45,7 @@ struct DropParams {
 struct CellRecord {
   int tray = 0, row = 0, column = 0;
   Fate fate = Fate::empty;
+  bool decided = false;  ///< its row has been picked (empty cells included)
   PickOutcome pick;
   double landing_error_mm = 0.0;  ///< distance from the cup axis at landing (drops only)
   double swing_deg = 0.0;         ///< plug swing angle at release
@@ -65,7 +66,7 @@ class SeedlingHandling {
   void observe(Machine& machine, double dt_s);
   /// Cells of trays that have been worked on (every cell of a tray once its first row is picked).
   const std::vector<CellRecord>& cells() const { return cells_; }
-  /// Totals over the cells of fully decided rows.
+  /// Totals over the cells of the rows picked so far.
   Score score() const;
   /// Rows decided so far.
   int rows_decided() const { return rows_decided_; }

@@ -47,6 +47,7 @@ struct CycleRecord {
   Duration start{};
   Duration end{};
   Duration late{};  ///< how far after its slot the row started
+  /// Seconds per step; WAIT_CYCLE and CHECK_TRAY count the wait before this row started.
   std::map<std::string, double> step_s;
 };
 
@@ -119,6 +120,7 @@ class FeederProgram : public firmware::Program {
   FeederCounters counters_;
   std::vector<CycleRecord> cycles_;
   CycleRecord current_;
+  std::map<std::string, double> between_rows_;  // WAIT_CYCLE / CHECK_TRAY time before the next row
   int last_step_ = -1;
   Duration step_entered_{};
 };

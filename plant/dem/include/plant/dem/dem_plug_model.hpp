@@ -1,0 +1,88 @@
+#pragma once
+/// \file PlugModel implementations backed by particles: "dem" (a DEM run per cell) and
+/// "surrogate" (a response table fitted from DEM runs, data/surrogate_72.json).
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "plant/dem/pick.hpp"
+#include "plant/plug_model.hpp"
+
+namespace rowfeed::plant::dem {
+
+struct DemModelOptions {
+  DemParams params{};
+  std::string cache_dir;      ///< packing files; empty = memory only
+  int packing_variants = 4;   ///< distinct packings per tray; cell uses seedling.seed % this
+  unsigned threads = 0;       ///< pick_row workers; 0 = std::thread::hardware_concurrency()
+};
+
+class DemPlugModel : public plant::PlugModel {
+ public:
+  explicit DemPlugModel(DemModelOptions options = {});
+  std::string name() const override { return "dem"; }
+  plant::PickOutcome pick(const plant::PickConditions& conditions,
+                          const plant::Seedling& seedling) override;
+  /// The row's cells in parallel; identical to sequential pick() calls for any thread count.
+  std::vector<plant::PickOutcome> pick_row(std::span<const plant::PickConditions> conditions,
+                                           std::span<const plant::Seedling> seedlings) override;
+  /// The full DEM result of one cell.
+  PickResult pick_detailed(const plant::PickConditions& conditions, const plant::Seedling& seedling);
+  PlugSetup setup_for(const plant::PickConditions& conditions, const plant::Seedling& seedling);
+  static plant::PickOutcome to_outcome(const PickResult& r);
+  const DemModelOptions& options() const { return options_; }
+
+ private:
+  DemModelOptions options_;
+  std::shared_ptr<PackingCache> cache_;
+};
+
+/// Axes of the surrogate table, in this order: insertion depth mm, clamp start mm,
+/// insertion speed mm/s, moisture %, root binding.
+constexpr int kSurrogateAxes = 5;
+
+/// A response table over the five axes; values interpolated multilinearly (clamped at the
+/// edges). Outputs per node: probability lifted, probability broken, mass lost fraction,
+/// pull-out force N, root damage fraction.
+struct SurrogateTable {
+  std::array<std::vector<double>, kSurrogateAxes> axes;
+  std::vector<std::array<double, 5>> values;  ///< row-major over axes (last axis fastest)
+  nlohmann::json to_json() const;
+  static SurrogateTable from_json(const nlohmann::json& j);  ///< throws ConfigError
+  std::array<double, 5> eval(const std::array<double, kSurrogateAxes>& at) const;
+};
+
+class SurrogatePlugModel : public plant::PlugModel {
+ public:
+  explicit SurrogatePlugModel(SurrogateTable table) : table_(std::move(table)) {}
+  /// Load data/surrogate_72.json (or another fit). Throws ConfigError.
+  static SurrogatePlugModel load(const std::string& path);
+  std::string name() const override { return "surrogate"; }
+  /// lifted / broken drawn from the interpolated probabilities with seedling.seed.
+  plant::PickOutcome pick(const plant::PickConditions& conditions,
+                          const plant::Seedling& seedling) override;
+  const SurrogateTable& table() const { return table_; }
+
+ private:
+  SurrogateTable table_;
+};
+
+/// Fit report of fit_surrogate().
+struct SurrogateFit {
+  SurrogateTable table;
+  int dem_runs = 0;
+  double rms_mass_lost = 0.0;     ///< at off-grid check points, table vs DEM
+  double rms_pull_out_n = 0.0;
+  double lifted_agreement = 0.0;  ///< fraction of check points where lifted matches
+  int check_points = 0;
+  nlohmann::json to_json() const;  ///< the table plus "fit_error" and "dem_runs"
+};
+
+/// Run the DEM over the default grid (3 x 3 x 2 x 3 x 3 nodes, `variants` packings each)
+/// and at `checks` off-grid points; parallel over `threads`, deterministic.
+SurrogateFit fit_surrogate(const DemModelOptions& options, int variants = 1, int checks = 12);
+
+}  // namespace rowfeed::plant::dem

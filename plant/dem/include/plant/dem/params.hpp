@@ -1,0 +1,105 @@
+#pragma once
+/// \file Parameters of the reduced DEM plug model: materials (seed 000 Table 6), contact
+/// laws (LIGGGHTS-comparable hertz + history + sjkr + cdt), root bonds, filling, outcome
+/// thresholds. Lengths in the public structs are mm unless the name says otherwise.
+#include <cstdint>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace rowfeed::plant::dem {
+
+/// An elastic material.
+struct Material {
+  double shear_modulus_pa = 1.597e6;  ///< G
+  double poisson = 0.246;             ///< nu
+  double density_kg_m3 = 793.85;      ///< rho
+  double youngs_pa() const { return 2.0 * shear_modulus_pa * (1.0 + poisson); }
+};
+
+/// Coefficients of one contact pair type.
+struct PairCoefficients {
+  double restitution = 0.2;
+  double friction = 0.65;          ///< static (Coulomb) friction
+  double rolling_friction = 0.05;  ///< CDT mu_r (not in Table 6; LIGGGHTS peer value)
+  double cohesion_j_m3 = 0.0;      ///< SJKR cohesion energy density k: F = k * contact area
+};
+
+/// The cell of one tray type: an inverted square frustum, open at the top.
+struct CellGeometry {
+  double top_mm = 42.0;     ///< opening, square side (seed 000 §2: 41.89-42.14)
+  double bottom_mm = 18.5;  ///< floor, square side (seed 000 §2: 18.16-18.92)
+  double depth_mm = 44.0;   ///< (seed 000 §2: 43.27-44.65)
+  /// 72: seed 000; 105/128: own numbers from seed 001's pitch (37/32 mm) and 40 mm tray.
+  static CellGeometry for_tray(int cells);
+  double volume_mm3() const;
+};
+
+/// Everything the DEM needs besides geometry, packing and seedling. Defaults: seed 000
+/// Table 6 for materials and coefficients, LIGGGHTS peer deck for what Table 6 lacks.
+struct DemParams {
+  Material particle{};                                    // seed 000 Table 6 (plug particle)
+  Material needle{7.9e10, 0.269, 7890.0};                 // seed 000 Table 6 (45 steel)
+  Material cell{1.25e9, 0.35, 1050.0};                    // seed 000 Table 6 (polystyrene)
+  PairCoefficients particle_particle{0.2, 0.65, 0.05, 2.0e4};  // Table 6; k: peer deck
+  PairCoefficients particle_needle{0.6, 0.397, 0.05, 0.0};     // Table 6
+  PairCoefficients particle_cell{0.4, 0.441, 0.05, 0.0};       // Table 6; k: calibration knob
+  double gravity_m_s2 = 9.81;
+
+  // Resolution ("reduced" plug): radii uniform in [r_min, radius_ratio * r_min], r_min chosen
+  // so that the settled cell holds about `target_particles`.
+  int target_particles = 1200;
+  double radius_ratio = 2.0;          ///< r_max / r_min (peer deck: 1.0 / 0.5 mm)
+  double radius_min_mm = 0.0;         ///< > 0: use this instead of deriving it from the count
+  double expected_solid_fraction = 0.53;  ///< for deriving r_min (peer packing: 0.531)
+
+  double dt_fraction_of_rayleigh = 0.2;  ///< dt = this * Rayleigh time of the smallest particle
+  double dt_s = 0.0;                      ///< > 0: fixed time step instead
+  double skin_mm = 0.0;                   ///< Verlet skin; 0 = 0.4 * r_min (peer: 0.2 mm at 0.5 mm)
+
+  // Filling (settle under gravity, strike off at the rim, rest).
+  double fill_fall_s = 0.16;
+  double fill_rest_s = 0.06;
+  double fill_overfill = 1.45;  ///< particles poured / particles expected in the cell
+
+  // Root binding: parallel-bond-like springs between near neighbours (no bending moment).
+  double bond_gap_factor = 0.15;        ///< bond pairs with gap < this * (ri + rj)
+  double bond_probability = 0.85;       ///< in the densest root zone; others scaled by the zone map
+  double bond_radius_factor = 0.8;      ///< bond radius / min(ri, rj)
+  double bond_modulus_pa = 1.0e6;       ///< normal stiffness per area times length (kn = E A / L)
+  double bond_shear_ratio = 0.4;        ///< ks / kn
+  // Calibrated (docs/dem.md): 6x the plug cohesion 21.7 kPa of seed 000 §2, because a bond
+  // carries a neighbourhood of the cross-section through its small area.
+  double bond_tensile_pa = 130e3;      ///< nominal tensile strength
+  double bond_shear_pa = 130e3;
+  double bond_damping_ratio = 0.3;      ///< of critical, against undamped bond ringing
+  /// Roots stuck to the cell wall: SJKR k (J/m^3) particle-cell during the pick only (not
+  /// while filling), times root binding. Calibration knob for the pull-out force.
+  double wall_adhesion_j_m3 = 3.0e5;  // calibrated: nominal pull-out ~2.1 N (seed 000: 2.443 N)
+
+  // Moisture: SJKR k follows moisture as 1 - ((m - m_opt)/m_span)^2, floored (assumed law).
+  double moisture_optimum_pct = 45.0;
+  double moisture_span_pct = 40.0;
+  double moisture_floor = 0.25;
+
+  // Outcome.
+  double broken_mass_fraction = 0.15;   ///< mass lost above this -> broken (S2)
+  double lifted_mass_fraction = 0.5;    ///< main cluster above the rim at least this -> lifted
+  double needle_offset_y_mm = 6.0;      ///< each finger's two needles at +-this along y
+  double needle_length_mm = 60.0;
+
+  /// r_min in mm (derived from target_particles unless radius_min_mm > 0).
+  double r_min_mm(const CellGeometry& cell) const;
+  double r_max_mm(const CellGeometry& cell) const { return radius_ratio * r_min_mm(cell); }
+  /// SJKR k scale for a substrate moisture, 0..1.
+  double moisture_factor(double moisture_pct) const;
+};
+
+/// Rayleigh time, s: pi r sqrt(rho/G) / (0.1631 nu + 0.8766) (as LIGGGHTS check/timestep/gran).
+double rayleigh_time_s(double radius_m, const Material& m);
+
+/// Read DemParams from JSON: every key optional, unknown keys refused. Throws
+/// rowfeed::hal::ConfigError naming the key and what was expected.
+DemParams dem_params_from_json(const nlohmann::json& j);
+
+}  // namespace rowfeed::plant::dem

@@ -1,0 +1,543 @@
+#include "plant/dem/engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace rowfeed::plant::dem {
+
+namespace {
+constexpr double kPi = std::numbers::pi;
+// 2 sqrt(5/6): LIGGGHTS `hertz` damping prefactor (Tsuji-type, exact restitution).
+const double kDampPre = 2.0 * std::sqrt(5.0 / 6.0);
+
+inline Vec3 load(const std::vector<double>& v, std::size_t k) {
+  return {v[3 * k], v[3 * k + 1], v[3 * k + 2]};
+}
+inline void store(std::vector<double>& v, std::size_t k, Vec3 a) {
+  v[3 * k] = a.x;
+  v[3 * k + 1] = a.y;
+  v[3 * k + 2] = a.z;
+}
+// Tangential spring kept in the present tangent plane, magnitude preserved (LIGGGHTS).
+inline Vec3 rotate_into_plane(Vec3 s, Vec3 n) {
+  const double s2 = dot(s, s);
+  if (s2 == 0.0) return s;
+  Vec3 p = s - dot(s, n) * n;
+  const double p2 = dot(p, p);
+  if (p2 == 0.0) return Vec3{};
+  return std::sqrt(s2 / p2) * p;
+}
+}  // namespace
+
+PairLaw PairLaw::make(const Material& a, const Material& b, const PairCoefficients& c) {
+  PairLaw l;
+  const double ea = a.youngs_pa(), eb = b.youngs_pa();
+  l.e_star_pa = 1.0 / ((1 - a.poisson * a.poisson) / ea + (1 - b.poisson * b.poisson) / eb);
+  l.g_star_pa = 1.0 / (2 * (2 - a.poisson) * (1 + a.poisson) / ea +
+                       2 * (2 - b.poisson) * (1 + b.poisson) / eb);
+  const double le = std::log(c.restitution);
+  l.beta = le / std::sqrt(le * le + kPi * kPi);
+  l.friction = c.friction;
+  l.rolling_friction = c.rolling_friction;
+  l.cohesion_j_m3 = c.cohesion_j_m3;
+  return l;
+}
+
+Engine::Engine(const DemParams& params, double dt_s)
+    : params_(params),
+      pp_(PairLaw::make(params.particle, params.particle, params.particle_particle)),
+      pn_(PairLaw::make(params.particle, params.needle, params.particle_needle)),
+      pc_(PairLaw::make(params.particle, params.cell, params.particle_cell)),
+      dt_(dt_s) {}
+
+void Engine::set_particles(const std::vector<double>& px, const std::vector<double>& py,
+                           const std::vector<double>& pz, const std::vector<double>& pr) {
+  const std::size_t n = pr.size();
+  x = px;
+  y = py;
+  z = pz;
+  r = pr;
+  for (auto* v : {&vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz})
+    v->assign(n, 0.0);
+  m.resize(n);
+  inv_m.resize(n);
+  inv_i.resize(n);
+  double r_min = 1e30;
+  r_max_ = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    m[i] = params_.particle.density_kg_m3 * 4.0 / 3.0 * kPi * r[i] * r[i] * r[i];
+    inv_m[i] = 1.0 / m[i];
+    inv_i[i] = 1.0 / (0.4 * m[i] * r[i] * r[i]);
+    r_min = std::min(r_min, r[i]);
+    r_max_ = std::max(r_max_, r[i]);
+  }
+  if (n == 0) r_min = 1e-3;
+  skin_ = params_.skin_mm > 0 ? params_.skin_mm * 1e-3 : 0.4 * r_min;
+  if (dt_ <= 0.0)
+    dt_ = params_.dt_s > 0 ? params_.dt_s
+                           : params_.dt_fraction_of_rayleigh * rayleigh_time_s(r_min, params_.particle);
+  wall_shear_.assign(3 * n * (planes_.size() + capsules_.size()), 0.0);
+  nb_off_.assign(n + 1, 0);
+  nb_j_.clear();
+  shear_.clear();
+  primed_ = false;
+  b_i_.clear(); b_j_.clear(); b_zone_.clear(); b_kn_.clear(); b_ks_.clear(); b_gn_.clear();
+  b_gs_.clear(); b_area_.clear(); b_len0_.clear(); b_sig_.clear(); b_tau_.clear();
+  b_us_.clear(); b_alive_.clear();
+  bonds_broken_ = 0;
+}
+
+void Engine::keep_particles(const std::vector<char>& keep) {
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    if (!keep[i]) continue;
+    for (auto* v : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &r, &m, &inv_m, &inv_i})
+      (*v)[k] = (*v)[i];
+    ++k;
+  }
+  for (auto* v : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &r, &m, &inv_m, &inv_i})
+    v->resize(k);
+  for (auto* v : {&fx, &fy, &fz, &tx, &ty, &tz}) v->assign(k, 0.0);
+  wall_shear_.assign(3 * k * (planes_.size() + capsules_.size()), 0.0);
+  nb_off_.assign(k + 1, 0);
+  nb_j_.clear();
+  shear_.clear();
+  primed_ = false;
+}
+
+void Engine::set_cell(const CellGeometry& cell) {
+  planes_.clear();
+  const double h = cell.depth_mm * 1e-3;
+  const double b = 0.5 * cell.bottom_mm * 1e-3, t = 0.5 * cell.top_mm * 1e-3;
+  const double s = (t - b) / h;  // outward spread per height
+  const double c = 1.0 / std::sqrt(1.0 + s * s);
+  planes_.push_back(Plane{{0, 0, 1}, 0.0, {}, true});
+  // Side x = b + s z, inside when -x + s z >= -b.
+  planes_.push_back(Plane{{-c, 0, s * c}, -b * c, {}, true});
+  planes_.push_back(Plane{{c, 0, s * c}, -b * c, {}, true});
+  planes_.push_back(Plane{{0, -c, s * c}, -b * c, {}, true});
+  planes_.push_back(Plane{{0, c, s * c}, -b * c, {}, true});
+  wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
+}
+
+int Engine::add_plane(const Plane& p) {
+  // Wall history is indexed planes first, then capsules: keep it consistent.
+  planes_.push_back(p);
+  wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
+  return static_cast<int>(planes_.size()) - 1;
+}
+
+int Engine::add_capsule(const Capsule& c) {
+  capsules_.push_back(c);
+  wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
+  return static_cast<int>(capsules_.size()) - 1;
+}
+
+void Engine::add_bond(int i, int j, double tensile_pa, double shear_pa, int zone) {
+  const auto ui = static_cast<std::size_t>(i), uj = static_cast<std::size_t>(j);
+  const double dx = x[ui] - x[uj], dy = y[ui] - y[uj], dz = z[ui] - z[uj];
+  const double len = std::sqrt(dx * dx + dy * dy + dz * dz);
+  const double rb = params_.bond_radius_factor * std::min(r[ui], r[uj]);
+  const double area = kPi * rb * rb;
+  const double kn = params_.bond_modulus_pa * area / (r[ui] + r[uj]);
+  const double ks = params_.bond_shear_ratio * kn;
+  const double ms = m[ui] * m[uj] / (m[ui] + m[uj]);
+  b_i_.push_back(std::min(i, j));
+  b_j_.push_back(std::max(i, j));
+  b_zone_.push_back(zone);
+  b_kn_.push_back(kn);
+  b_ks_.push_back(ks);
+  b_gn_.push_back(2.0 * params_.bond_damping_ratio * std::sqrt(kn * ms));
+  b_gs_.push_back(2.0 * params_.bond_damping_ratio * std::sqrt(ks * ms));
+  b_area_.push_back(area);
+  b_len0_.push_back(len);
+  b_sig_.push_back(tensile_pa);
+  b_tau_.push_back(shear_pa);
+  b_us_.insert(b_us_.end(), {0.0, 0.0, 0.0});
+  b_alive_.push_back(1);
+}
+
+bool Engine::needs_rebuild() const {
+  if (nb_off_.size() != r.size() + 1 || x0_.size() != r.size()) return true;
+  const double lim = 0.25 * skin_ * skin_;  // (skin/2)^2
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    const double dx = x[i] - x0_[i], dy = y[i] - y0_[i], dz = z[i] - z0_[i];
+    if (dx * dx + dy * dy + dz * dz > lim) return true;
+  }
+  return false;
+}
+
+void Engine::build_neighbours() {
+  ++builds_;
+  const std::size_t n = r.size();
+  double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
+  for (std::size_t i = 0; i < n; ++i) {
+    lo[0] = std::min(lo[0], x[i]); hi[0] = std::max(hi[0], x[i]);
+    lo[1] = std::min(lo[1], y[i]); hi[1] = std::max(hi[1], y[i]);
+    lo[2] = std::min(lo[2], z[i]); hi[2] = std::max(hi[2], z[i]);
+  }
+  const double cut = 2.0 * r_max_ + skin_;
+  int dim[3];
+  double cs[3];
+  for (int a = 0; a < 3; ++a) {
+    const double ext = std::max(hi[a] - lo[a], 1e-12);
+    dim[a] = std::clamp(static_cast<int>(ext / cut), 1, 256);
+    cs[a] = std::max(cut, ext / dim[a]);
+  }
+  const int nbins = dim[0] * dim[1] * dim[2];
+  bin_of_.resize(n);
+  bin_start_.assign(static_cast<std::size_t>(nbins) + 1, 0);
+  auto coord = [&](double v, int a) {
+    return std::clamp(static_cast<int>((v - lo[a]) / cs[a]), 0, dim[a] - 1);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const int b = (coord(z[i], 2) * dim[1] + coord(y[i], 1)) * dim[0] + coord(x[i], 0);
+    bin_of_[i] = b;
+    ++bin_start_[static_cast<std::size_t>(b) + 1];
+  }
+  for (int b = 0; b < nbins; ++b) bin_start_[b + 1] += bin_start_[b];
+  bin_order_.resize(n);
+  tmp_.assign(bin_start_.begin(), bin_start_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)  // counting sort: ascending i inside each bin
+    bin_order_[static_cast<std::size_t>(tmp_[static_cast<std::size_t>(bin_of_[i])]++)] =
+        static_cast<int>(i);
+
+  std::swap(nb_off_, nb_off_old_);
+  std::swap(nb_j_, nb_j_old_);
+  std::swap(shear_, shear_old_);
+  const bool have_old = nb_off_old_.size() == n + 1;
+  nb_off_.assign(n + 1, 0);
+  nb_j_.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    const int cx = coord(x[i], 0), cy = coord(y[i], 1), cz = coord(z[i], 2);
+    tmp_.clear();
+    for (int kz = std::max(cz - 1, 0); kz <= std::min(cz + 1, dim[2] - 1); ++kz)
+      for (int ky = std::max(cy - 1, 0); ky <= std::min(cy + 1, dim[1] - 1); ++ky)
+        for (int kx = std::max(cx - 1, 0); kx <= std::min(cx + 1, dim[0] - 1); ++kx) {
+          const int b = (kz * dim[1] + ky) * dim[0] + kx;
+          for (int s = bin_start_[b]; s < bin_start_[b + 1]; ++s) {
+            const int j = bin_order_[static_cast<std::size_t>(s)];
+            if (j <= static_cast<int>(i)) continue;
+            const auto uj = static_cast<std::size_t>(j);
+            const double dx = x[i] - x[uj], dy = y[i] - y[uj], dz = z[i] - z[uj];
+            const double rc = r[i] + r[uj] + skin_;
+            if (dx * dx + dy * dy + dz * dz < rc * rc) tmp_.push_back(j);
+          }
+        }
+    std::sort(tmp_.begin(), tmp_.end());  // list order independent of the binning
+    nb_j_.insert(nb_j_.end(), tmp_.begin(), tmp_.end());
+    nb_off_[i + 1] = nb_j_.size();
+  }
+  // Carry the tangential history over: both lists are sorted by (i, j).
+  shear_.assign(3 * nb_j_.size(), 0.0);
+  if (have_old && !shear_old_.empty()) {
+    for (std::size_t i = 0; i < n; ++i) {
+      std::size_t a = nb_off_old_[i];
+      const std::size_t ae = nb_off_old_[i + 1];
+      for (std::size_t k = nb_off_[i]; k < nb_off_[i + 1] && a < ae; ++k) {
+        while (a < ae && nb_j_old_[a] < nb_j_[k]) ++a;
+        if (a < ae && nb_j_old_[a] == nb_j_[k]) {
+          shear_[3 * k] = shear_old_[3 * a];
+          shear_[3 * k + 1] = shear_old_[3 * a + 1];
+          shear_[3 * k + 2] = shear_old_[3 * a + 2];
+        }
+      }
+    }
+  }
+  pair_fn_.assign(nb_j_.size(), 0.0);
+  pair_ov_.assign(nb_j_.size(), 0.0);
+  x0_ = x;
+  y0_ = y;
+  z0_ = z;
+}
+
+void Engine::wall_contact(std::size_t i, std::size_t obj, Vec3 n, double overlap, double r_eff,
+                          Vec3 wall_vel, const PairLaw& law, double cohesion_area_m2) {
+  const std::size_t hk = obj * r.size() + i;
+  if (overlap <= 0.0) {
+    wall_shear_[3 * hk] = wall_shear_[3 * hk + 1] = wall_shear_[3 * hk + 2] = 0.0;
+    return;
+  }
+  // n points from the wall into the particle.
+  const Vec3 w{wx[i], wy[i], wz[i]};
+  const Vec3 vrel = Vec3{vx[i], vy[i], vz[i]} - wall_vel - r[i] * cross(w, n);
+  const double vn = dot(vrel, n);
+  const Vec3 vt = vrel - vn * n;
+  const double mi = m[i];
+  const double sq = std::sqrt(r_eff * overlap);
+  const double kn = 4.0 / 3.0 * law.e_star_pa * sq;
+  const double gn = -kDampPre * law.beta * std::sqrt(2.0 * law.e_star_pa * sq * mi);
+  double fn = kn * overlap - gn * vn;
+  fn -= law.cohesion_j_m3 * cohesion_area_m2;
+  const double kt = 8.0 * law.g_star_pa * sq;
+  const double gt = -kDampPre * law.beta * std::sqrt(8.0 * law.g_star_pa * sq * mi);
+  Vec3 sh = rotate_into_plane(load(wall_shear_, hk), n) + dt_ * vt;
+  Vec3 ft;
+  const double fs = kt * std::sqrt(dot(sh, sh));
+  const double fmax = law.friction * std::fabs(fn);
+  if (fs > fmax) {
+    sh = (fs > 0 ? fmax / fs : 0.0) * sh;
+    ft = -kt * sh;
+  } else {
+    ft = -kt * sh - gt * vt;
+  }
+  store(wall_shear_, hk, sh);
+  const Vec3 f = fn * n + ft;
+  fx[i] += f.x;
+  fy[i] += f.y;
+  fz[i] += f.z;
+  Vec3 tq = cross(-r[i] * n, ft);
+  // CDT rolling resistance, capped so it cannot reverse the spin within one step.
+  const double w2 = dot(w, w);
+  if (law.rolling_friction > 0 && w2 > 0) {
+    const double wm = std::sqrt(w2);
+    const double cap = wm / (dt_ * inv_i[i]);
+    const double tr = std::min(law.rolling_friction * std::fabs(fn) * r_eff, cap);
+    tq = tq - (tr / wm) * w;
+  }
+  tx[i] += tq.x;
+  ty[i] += tq.y;
+  tz[i] += tq.z;
+  obj_force_[obj] = obj_force_[obj] - f;
+}
+
+void Engine::compute_forces() {
+  const std::size_t n = r.size();
+  const double g = params_.gravity_m_s2;
+  for (std::size_t i = 0; i < n; ++i) {
+    fx[i] = 0.0;
+    fy[i] = 0.0;
+    fz[i] = -g * m[i];
+    tx[i] = ty[i] = tz[i] = 0.0;
+  }
+  // Particle-particle contacts.
+  const double coh = pp_.cohesion_j_m3 * cohesion_scale_;
+  const double es = pp_.e_star_pa, gs = pp_.g_star_pa, beta = pp_.beta;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
+    for (std::size_t k = nb_off_[i]; k < nb_off_[i + 1]; ++k) {
+      const auto j = static_cast<std::size_t>(nb_j_[k]);
+      const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
+      const double d2 = dx * dx + dy * dy + dz * dz;
+      const double rs = ri + r[j];
+      if (d2 >= rs * rs) {
+        shear_[3 * k] = shear_[3 * k + 1] = shear_[3 * k + 2] = 0.0;
+        pair_fn_[k] = 0.0;
+        pair_ov_[k] = 0.0;
+        continue;
+      }
+      const double d = std::sqrt(d2);
+      const double ov = rs - d;
+      const Vec3 nv{dx / d, dy / d, dz / d};  // from j to i
+      const double reff = ri * r[j] / rs;
+      const double meff = m[i] * m[j] / (m[i] + m[j]);
+      const Vec3 wsum{ri * wx[i] + r[j] * wx[j], ri * wy[i] + r[j] * wy[j],
+                      ri * wz[i] + r[j] * wz[j]};
+      const Vec3 vrel = Vec3{vx[i] - vx[j], vy[i] - vy[j], vz[i] - vz[j]} - cross(wsum, nv);
+      const double vn = dot(vrel, nv);
+      const Vec3 vt = vrel - vn * nv;
+      const double sq = std::sqrt(reff * ov);
+      const double kn = 4.0 / 3.0 * es * sq;
+      const double gn = -kDampPre * beta * std::sqrt(2.0 * es * sq * meff);
+      double fn = kn * ov - gn * vn;
+      if (coh > 0) {
+        // SJKR: k times the area of the lens circle of two overlapping spheres.
+        const double area = -kPi / 4.0 *
+                            ((d - ri - r[j]) * (d + ri - r[j]) * (d - ri + r[j]) * (d + rs)) /
+                            d2;
+        fn -= coh * area;
+      }
+      pair_fn_[k] = fn;
+      pair_ov_[k] = ov;
+      const double kt = 8.0 * gs * sq;
+      const double gt = -kDampPre * beta * std::sqrt(8.0 * gs * sq * meff);
+      Vec3 sh = rotate_into_plane(load(shear_, k), nv) + dt_ * vt;
+      Vec3 ft;
+      const double fs = kt * std::sqrt(dot(sh, sh));
+      const double fmax = pp_.friction * std::fabs(fn);
+      if (fs > fmax) {
+        sh = (fs > 0 ? fmax / fs : 0.0) * sh;
+        ft = -kt * sh;
+      } else {
+        ft = -kt * sh - gt * vt;
+      }
+      store(shear_, k, sh);
+      const Vec3 f = fn * nv + ft;
+      fx[i] += f.x; fy[i] += f.y; fz[i] += f.z;
+      fx[j] -= f.x; fy[j] -= f.y; fz[j] -= f.z;
+      const Vec3 c = cross(nv, ft);  // torque_i = -ri n x ft, torque_j = -rj n x ft
+      Vec3 ti = -ri * c, tj = -r[j] * c;
+      if (pp_.rolling_friction > 0) {
+        const Vec3 wr{wx[i] - wx[j], wy[i] - wy[j], wz[i] - wz[j]};
+        const double w2 = dot(wr, wr);
+        if (w2 > 0) {
+          const double wm = std::sqrt(w2);
+          const double ieff = 1.0 / (inv_i[i] + inv_i[j]);
+          const double tr =
+              std::min(pp_.rolling_friction * std::fabs(fn) * reff, wm * ieff / dt_);
+          const Vec3 trv = (tr / wm) * wr;
+          ti = ti - trv;
+          tj = tj + trv;
+        }
+      }
+      tx[i] += ti.x; ty[i] += ti.y; tz[i] += ti.z;
+      tx[j] += tj.x; ty[j] += tj.y; tz[j] += tj.z;
+    }
+  }
+  // Bonds: normal and shear springs with damping; break on tensile or shear stress.
+  for (std::size_t b = 0; b < b_i_.size(); ++b) {
+    if (!b_alive_[b]) continue;
+    const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
+    const double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
+    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const Vec3 nv{dx / d, dy / d, dz / d};
+    const Vec3 wsum{r[i] * wx[i] + r[j] * wx[j], r[i] * wy[i] + r[j] * wy[j],
+                    r[i] * wz[i] + r[j] * wz[j]};
+    const Vec3 vrel = Vec3{vx[i] - vx[j], vy[i] - vy[j], vz[i] - vz[j]} - cross(wsum, nv);
+    const double vn = dot(vrel, nv);
+    const Vec3 vt = vrel - vn * nv;
+    const double stretch = d - b_len0_[b];  // > 0: tension
+    const Vec3 us = rotate_into_plane(load(b_us_, b), nv) + dt_ * vt;
+    const double fn_el = b_kn_[b] * stretch;
+    const Vec3 fs_el = -b_ks_[b] * us;
+    const double a = b_area_[b];
+    if (fn_el / a > b_sig_[b] || std::sqrt(dot(fs_el, fs_el)) / a > b_tau_[b]) {
+      b_alive_[b] = 0;
+      ++bonds_broken_;
+      continue;
+    }
+    store(b_us_, b, us);
+    const Vec3 f = (-fn_el - b_gn_[b] * vn) * nv + fs_el - b_gs_[b] * vt;
+    fx[i] += f.x; fy[i] += f.y; fz[i] += f.z;
+    fx[j] -= f.x; fy[j] -= f.y; fz[j] -= f.z;
+    const Vec3 ft = fs_el - b_gs_[b] * vt;
+    const Vec3 c = cross(nv, ft);
+    tx[i] -= r[i] * c.x; ty[i] -= r[i] * c.y; tz[i] -= r[i] * c.z;
+    tx[j] -= r[j] * c.x; ty[j] -= r[j] * c.y; tz[j] -= r[j] * c.z;
+  }
+  // Walls and needles.
+  obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
+  for (std::size_t p = 0; p < planes_.size(); ++p) {
+    const Plane& pl = planes_[p];
+    if (!pl.active) continue;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dist = pl.n.x * x[i] + pl.n.y * y[i] + pl.n.z * z[i] - pl.offset_m;
+      const double ov = r[i] - dist;
+      if (ov <= 0.0) {
+        double* h = &wall_shear_[3 * (p * n + i)];
+        h[0] = h[1] = h[2] = 0.0;
+        continue;
+      }
+      const double area = ov > 0 ? kPi * (r[i] * r[i] - dist * dist) : 0.0;
+      wall_contact(i, p, pl.n, ov, r[i], pl.vel_m_s, pc_, area);
+    }
+  }
+  for (std::size_t c = 0; c < capsules_.size(); ++c) {
+    const Capsule& cp = capsules_[c];
+    const std::size_t obj = planes_.size() + c;
+    const Vec3 ab = cp.b - cp.a;
+    const double l2 = dot(ab, ab);
+    // Bounding box of the capsule grown by the largest particle: cheap rejection.
+    const double grow = cp.radius_m + r_max_;
+    const double bx0 = std::min(cp.a.x, cp.b.x) - grow, bx1 = std::max(cp.a.x, cp.b.x) + grow;
+    const double by0 = std::min(cp.a.y, cp.b.y) - grow, by1 = std::max(cp.a.y, cp.b.y) + grow;
+    const double bz0 = std::min(cp.a.z, cp.b.z) - grow, bz1 = std::max(cp.a.z, cp.b.z) + grow;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!cp.active || x[i] < bx0 || x[i] > bx1 || y[i] < by0 || y[i] > by1 || z[i] < bz0 ||
+          z[i] > bz1) {
+        double* h = &wall_shear_[3 * (obj * n + i)];
+        h[0] = h[1] = h[2] = 0.0;
+        continue;
+      }
+      const Vec3 p{x[i], y[i], z[i]};
+      double ov = -1.0;
+      Vec3 nv{};
+      double dist = 0.0;
+      if (cp.active) {
+        const double t = l2 > 0 ? std::clamp(dot(p - cp.a, ab) / l2, 0.0, 1.0) : 0.0;
+        const Vec3 dvec = p - (cp.a + t * ab);
+        dist = std::sqrt(dot(dvec, dvec));
+        ov = cp.radius_m + r[i] - dist;
+        if (ov > 0 && dist > 0) nv = (1.0 / dist) * dvec;
+        else ov = -1.0;
+      }
+      const double reff = r[i] * cp.radius_m / (r[i] + cp.radius_m);
+      const double dp = dist - cp.radius_m;  // centre to needle surface
+      const double area = ov > 0 ? kPi * std::max(r[i] * r[i] - dp * dp, 0.0) : 0.0;
+      wall_contact(i, obj, nv, ov, reff, cp.vel_m_s, pn_, area);
+    }
+  }
+}
+
+void Engine::step() {
+  const std::size_t n = r.size();
+  if (!primed_) {
+    if (needs_rebuild()) build_neighbours();
+    if (wall_shear_.size() != 3 * n * (planes_.size() + capsules_.size()))
+      wall_shear_.assign(3 * n * (planes_.size() + capsules_.size()), 0.0);
+    compute_forces();
+    primed_ = true;
+  }
+  const double h = 0.5 * dt_;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = h * inv_m[i], b = h * inv_i[i];
+    vx[i] += a * fx[i]; vy[i] += a * fy[i]; vz[i] += a * fz[i];
+    wx[i] += b * tx[i]; wy[i] += b * ty[i]; wz[i] += b * tz[i];
+    x[i] += dt_ * vx[i]; y[i] += dt_ * vy[i]; z[i] += dt_ * vz[i];
+  }
+  if (needs_rebuild()) build_neighbours();
+  compute_forces();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = h * inv_m[i], b = h * inv_i[i];
+    vx[i] += a * fx[i]; vy[i] += a * fy[i]; vz[i] += a * fz[i];
+    wx[i] += b * tx[i]; wy[i] += b * ty[i]; wz[i] += b * tz[i];
+  }
+  time_ += dt_;
+  ++steps_;
+}
+
+double Engine::kinetic_energy_j() const {
+  double e = 0.0;
+  for (std::size_t i = 0; i < r.size(); ++i)
+    e += 0.5 * m[i] * (vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i]) +
+         0.5 / inv_i[i] * (wx[i] * wx[i] + wy[i] * wy[i] + wz[i] * wz[i]);
+  return e;
+}
+
+std::size_t Engine::contact_count() const {
+  std::size_t c = 0;
+  for (double o : pair_ov_) c += o > 0 ? 1 : 0;
+  return c;
+}
+
+void Engine::collect_contacts(std::vector<double>& force_n, std::vector<double>& overlap_m) const {
+  for (std::size_t k = 0; k < pair_ov_.size(); ++k) {
+    if (pair_ov_[k] <= 0) continue;
+    force_n.push_back(std::fabs(pair_fn_[k]));
+    overlap_m.push_back(pair_ov_[k]);
+  }
+}
+
+void Engine::touching_pairs(std::vector<std::pair<int, int>>& out) const {
+  for (std::size_t i = 0; i + 1 < nb_off_.size(); ++i)
+    for (std::size_t k = nb_off_[i]; k < nb_off_[i + 1]; ++k)
+      if (pair_ov_[k] > 0) out.emplace_back(static_cast<int>(i), nb_j_[k]);
+}
+
+std::size_t Engine::bytes_allocated() const {
+  std::size_t b = 0;
+  for (const auto* v : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                        &r, &m, &inv_m, &inv_i, &shear_, &shear_old_, &pair_fn_, &pair_ov_, &x0_,
+                        &y0_, &z0_, &wall_shear_, &b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_,
+                        &b_len0_, &b_sig_, &b_tau_, &b_us_})
+    b += v->capacity() * sizeof(double);
+  for (const auto* v : {&nb_j_, &nb_j_old_, &bin_of_, &bin_start_, &bin_order_, &tmp_, &b_i_,
+                        &b_j_, &b_zone_})
+    b += v->capacity() * sizeof(int);
+  b += (nb_off_.capacity() + nb_off_old_.capacity()) * sizeof(std::size_t);
+  b += b_alive_.capacity();
+  return b;
+}
+
+}  // namespace rowfeed::plant::dem

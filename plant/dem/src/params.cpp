@@ -1,0 +1,156 @@
+#include "plant/dem/params.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include <nlohmann/json.hpp>
+
+#include "hal/config_error.hpp"
+
+namespace rowfeed::plant::dem {
+
+CellGeometry CellGeometry::for_tray(int cells) {
+  switch (cells) {
+    case 72: return {42.0, 18.5, 44.0};   // seed 000 §2 (measured plug)
+    case 105: return {35.0, 15.5, 40.0};  // pitch 37 mm, 40 mm tray (seed 001): own numbers
+    case 128: return {30.0, 13.0, 40.0};  // pitch 32 mm, 40 mm tray (seed 001): own numbers
+    default:
+      throw rowfeed::hal::ConfigError("dem: tray_cells: expected 72, 105 or 128, got " +
+                                      std::to_string(cells));
+  }
+}
+
+double CellGeometry::volume_mm3() const {
+  const double a1 = top_mm * top_mm, a2 = bottom_mm * bottom_mm;
+  return depth_mm / 3.0 * (a1 + a2 + std::sqrt(a1 * a2));
+}
+
+double DemParams::r_min_mm(const CellGeometry& cell) const {
+  if (radius_min_mm > 0) return radius_min_mm;
+  const double k = radius_ratio;
+  // Mean r^3 of r uniform in [a, k a] is a^3 (k^4 - 1) / (4 (k - 1)).
+  const double mean_r3 = k == 1.0 ? 1.0 : (k * k * k * k - 1.0) / (4.0 * (k - 1.0));
+  const double v = expected_solid_fraction * cell.volume_mm3() /
+                   (std::max(target_particles, 1) * 4.0 / 3.0 * std::numbers::pi * mean_r3);
+  return std::cbrt(v);
+}
+
+double DemParams::moisture_factor(double moisture_pct) const {
+  const double u = (moisture_pct - moisture_optimum_pct) / moisture_span_pct;
+  return std::max(moisture_floor, 1.0 - u * u);
+}
+
+double rayleigh_time_s(double radius_m, const Material& m) {
+  return std::numbers::pi * radius_m * std::sqrt(m.density_kg_m3 / m.shear_modulus_pa) /
+         (0.1631 * m.poisson + 0.8766);
+}
+
+namespace {
+using nlohmann::json;
+
+void read(const json& j, const std::string& path, const char* key, double& v, double lo,
+          double hi) {
+  if (!j.contains(key)) return;
+  const json& x = j.at(key);
+  if (!x.is_number())
+    throw rowfeed::hal::ConfigError("dem params: " + path + key + ": expected a number, got " +
+                                    x.dump());
+  const double d = x.get<double>();
+  if (!(d >= lo && d <= hi))
+    throw rowfeed::hal::ConfigError("dem params: " + path + key + ": expected a number in [" +
+                                    std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                                    x.dump());
+  v = d;
+}
+
+void read_int(const json& j, const std::string& path, const char* key, int& v, int lo, int hi) {
+  if (!j.contains(key)) return;
+  const json& x = j.at(key);
+  if (!x.is_number_integer() || x.get<long long>() < lo || x.get<long long>() > hi)
+    throw rowfeed::hal::ConfigError("dem params: " + path + key + ": expected an integer in [" +
+                                    std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                                    x.dump());
+  v = x.get<int>();
+}
+
+void check_keys(const json& j, const std::string& path, std::initializer_list<const char*> keys) {
+  if (!j.is_object())
+    throw rowfeed::hal::ConfigError("dem params: " + (path.empty() ? std::string("<root>") : path) +
+                                    ": expected an object");
+  for (const auto& [k, v] : j.items()) {
+    bool ok = false;
+    for (const char* key : keys) ok = ok || k == key;
+    if (!ok) throw rowfeed::hal::ConfigError("dem params: " + path + k + ": unknown key");
+  }
+}
+
+void read_material(const json& j, const char* key, Material& m) {
+  if (!j.contains(key)) return;
+  const std::string p = std::string(key) + ".";
+  const json& o = j.at(key);
+  check_keys(o, p, {"shear_modulus_pa", "poisson", "density_kg_m3"});
+  read(o, p, "shear_modulus_pa", m.shear_modulus_pa, 1e3, 1e12);
+  read(o, p, "poisson", m.poisson, 0.0, 0.499);
+  read(o, p, "density_kg_m3", m.density_kg_m3, 1.0, 1e5);
+}
+
+void read_pair(const json& j, const char* key, PairCoefficients& c) {
+  if (!j.contains(key)) return;
+  const std::string p = std::string(key) + ".";
+  const json& o = j.at(key);
+  check_keys(o, p, {"restitution", "friction", "rolling_friction", "cohesion_j_m3"});
+  read(o, p, "restitution", c.restitution, 0.01, 0.99);
+  read(o, p, "friction", c.friction, 0.0, 5.0);
+  read(o, p, "rolling_friction", c.rolling_friction, 0.0, 1.0);
+  read(o, p, "cohesion_j_m3", c.cohesion_j_m3, 0.0, 1e8);
+}
+}  // namespace
+
+DemParams dem_params_from_json(const nlohmann::json& j) {
+  DemParams p;
+  check_keys(j, "",
+             {"particle", "needle", "cell", "particle_particle", "particle_needle",
+              "particle_cell", "gravity_m_s2", "target_particles", "radius_ratio",
+              "radius_min_mm", "expected_solid_fraction", "dt_fraction_of_rayleigh", "dt_s",
+              "skin_mm", "fill_fall_s", "fill_rest_s", "fill_overfill", "bond_gap_factor",
+              "bond_probability", "bond_radius_factor", "bond_modulus_pa", "bond_shear_ratio",
+              "bond_tensile_pa", "bond_shear_pa", "bond_damping_ratio", "wall_adhesion_j_m3", "moisture_optimum_pct",
+              "moisture_span_pct", "moisture_floor", "broken_mass_fraction",
+              "lifted_mass_fraction", "needle_offset_y_mm", "needle_length_mm"});
+  read_material(j, "particle", p.particle);
+  read_material(j, "needle", p.needle);
+  read_material(j, "cell", p.cell);
+  read_pair(j, "particle_particle", p.particle_particle);
+  read_pair(j, "particle_needle", p.particle_needle);
+  read_pair(j, "particle_cell", p.particle_cell);
+  read(j, "", "gravity_m_s2", p.gravity_m_s2, 0.0, 100.0);
+  read_int(j, "", "target_particles", p.target_particles, 10, 200000);
+  read(j, "", "radius_ratio", p.radius_ratio, 1.0, 5.0);
+  read(j, "", "radius_min_mm", p.radius_min_mm, 0.0, 10.0);
+  read(j, "", "expected_solid_fraction", p.expected_solid_fraction, 0.2, 0.74);
+  read(j, "", "dt_fraction_of_rayleigh", p.dt_fraction_of_rayleigh, 0.001, 0.5);
+  read(j, "", "dt_s", p.dt_s, 0.0, 1e-3);
+  read(j, "", "skin_mm", p.skin_mm, 0.0, 10.0);
+  read(j, "", "fill_fall_s", p.fill_fall_s, 0.01, 5.0);
+  read(j, "", "fill_rest_s", p.fill_rest_s, 0.0, 5.0);
+  read(j, "", "fill_overfill", p.fill_overfill, 1.0, 4.0);
+  read(j, "", "bond_gap_factor", p.bond_gap_factor, 0.0, 1.0);
+  read(j, "", "bond_probability", p.bond_probability, 0.0, 1.0);
+  read(j, "", "bond_radius_factor", p.bond_radius_factor, 0.05, 2.0);
+  read(j, "", "bond_modulus_pa", p.bond_modulus_pa, 1.0, 1e10);
+  read(j, "", "bond_shear_ratio", p.bond_shear_ratio, 0.0, 10.0);
+  read(j, "", "bond_tensile_pa", p.bond_tensile_pa, 0.0, 1e9);
+  read(j, "", "bond_shear_pa", p.bond_shear_pa, 0.0, 1e9);
+  read(j, "", "bond_damping_ratio", p.bond_damping_ratio, 0.0, 2.0);
+  read(j, "", "wall_adhesion_j_m3", p.wall_adhesion_j_m3, 0.0, 1e9);
+  read(j, "", "moisture_optimum_pct", p.moisture_optimum_pct, 0.0, 100.0);
+  read(j, "", "moisture_span_pct", p.moisture_span_pct, 1.0, 200.0);
+  read(j, "", "moisture_floor", p.moisture_floor, 0.0, 1.0);
+  read(j, "", "broken_mass_fraction", p.broken_mass_fraction, 0.0, 1.0);
+  read(j, "", "lifted_mass_fraction", p.lifted_mass_fraction, 0.0, 1.0);
+  read(j, "", "needle_offset_y_mm", p.needle_offset_y_mm, 0.0, 30.0);
+  read(j, "", "needle_length_mm", p.needle_length_mm, 5.0, 500.0);
+  return p;
+}
+
+}  // namespace rowfeed::plant::dem

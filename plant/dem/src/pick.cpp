@@ -1,0 +1,387 @@
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+
+#include "plant/dem/engine.hpp"
+#include "plant/dem/pick.hpp"
+#include "hal/config_error.hpp"
+
+namespace rowfeed::plant::dem {
+
+namespace {
+constexpr double kPi = std::numbers::pi;
+
+double step_blend(double u) {  // RecurDyn STEP: d^2 (3 - 2 d), d clamped to [0, 1]
+  u = std::clamp(u, 0.0, 1.0);
+  return u * u * (3.0 - 2.0 * u);
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5);
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+struct UnionFind {
+  std::vector<int> p;
+  explicit UnionFind(std::size_t n) : p(n) {
+    for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<int>(i);
+  }
+  int find(int a) {
+    while (p[static_cast<std::size_t>(a)] != a) {
+      p[static_cast<std::size_t>(a)] = p[static_cast<std::size_t>(p[static_cast<std::size_t>(a)])];
+      a = p[static_cast<std::size_t>(a)];
+    }
+    return a;
+  }
+  void unite(int a, int b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) p[static_cast<std::size_t>(std::max(a, b))] = std::min(a, b);
+  }
+};
+
+// Root-zone map of seed 000 §2 (Fig. 4): layers A1..A5 of 9 mm from the top, columns
+// B1..B6 of 7 mm across the fingers' axis. Relative root density (own reading of the
+// text): sparsest B2/B5 and A3, then A2/A4.
+constexpr double kLayerWeight[5] = {0.9, 0.6, 0.45, 0.6, 1.0};
+constexpr double kColumnWeight[6] = {1.0, 0.5, 0.9, 0.9, 0.5, 1.0};
+
+int zone_of(double x_mm, double z_mm, double top_mm, double offset_x_mm) {
+  const int layer = std::clamp(static_cast<int>((top_mm - z_mm) / 9.0), 0, 4);
+  const int col = std::clamp(static_cast<int>((x_mm - offset_x_mm + 21.0) / 7.0), 0, 5);
+  return layer * 6 + col;
+}
+
+Engine make_engine(const PlugSetup& s) {
+  if (!s.packing) throw rowfeed::hal::ConfigError("dem: pick without a packing");
+  const Packing& pk = *s.packing;
+  DemParams ep = s.params;
+  ep.particle_cell.cohesion_j_m3 += s.params.wall_adhesion_j_m3 * std::max(s.seedling.root_binding, 0.0);
+  Engine e(ep);
+  e.set_cell(pk.cell);
+  std::vector<double> x(pk.size()), y(pk.size()), z(pk.size()), r(pk.size());
+  for (std::size_t i = 0; i < pk.size(); ++i) {
+    x[i] = pk.x_mm[i] * 1e-3;
+    y[i] = pk.y_mm[i] * 1e-3;
+    z[i] = pk.z_mm[i] * 1e-3;
+    r[i] = pk.r_mm[i] * 1e-3;
+  }
+  e.set_particles(x, y, z, r);
+  e.set_cohesion_scale(s.params.moisture_factor(s.seedling.moisture_pct));
+  // Root bonds: near neighbours, probability by zone, strength by root binding and age
+  // (taller seedling = older = more root mass; assumed linear around 50 mm).
+  const DemParams& p = s.params;
+  const double age = std::clamp(0.5 + 0.5 * s.seedling.height_mm / 50.0, 0.25, 2.0);
+  const double strength = std::max(s.seedling.root_binding, 0.0) * age;
+  SplitMix64 rng{s.seedling.seed ^ 0xB0DDull};
+  if (strength > 0 && p.bond_probability > 0) {
+    for (std::size_t i = 0; i < pk.size(); ++i)
+      for (std::size_t j = i + 1; j < pk.size(); ++j) {
+        const double dx = pk.x_mm[i] - pk.x_mm[j], dy = pk.y_mm[i] - pk.y_mm[j],
+                     dz = pk.z_mm[i] - pk.z_mm[j];
+        const double rs = pk.r_mm[i] + pk.r_mm[j];
+        const double lim = rs * (1.0 + p.bond_gap_factor);
+        if (dx * dx + dy * dy + dz * dz >= lim * lim) continue;
+        const int zone = zone_of(0.5 * (pk.x_mm[i] + pk.x_mm[j]), 0.5 * (pk.z_mm[i] + pk.z_mm[j]),
+                                 pk.top_mm, s.seedling.offset_x_mm);
+        const double w = kLayerWeight[zone / 6] * kColumnWeight[zone % 6];
+        const double u = rng.uniform(), v = rng.uniform();
+        if (u >= p.bond_probability * w) continue;
+        const double scatter = 0.6 + 0.8 * v;  // +-40 % strength scatter
+        e.add_bond(static_cast<int>(i), static_cast<int>(j),
+                   p.bond_tensile_pa * strength * scatter, p.bond_shear_pa * strength * scatter,
+                   zone);
+      }
+  }
+  return e;
+}
+
+struct Pose {
+  double depth_mm, gap_mm, angle_deg, lift_mm;
+};
+
+Pose pose_at(const std::vector<plant::NeedleSample>& path, std::size_t& cursor, double t) {
+  while (cursor + 1 < path.size() && path[cursor + 1].t_s <= t) ++cursor;
+  const auto& a = path[cursor];
+  if (cursor + 1 >= path.size() || t <= a.t_s)
+    return {a.tip_depth_mm, a.tip_gap_mm, a.needle_angle_deg, a.lift_mm};
+  const auto& b = path[cursor + 1];
+  const double u = (t - a.t_s) / std::max(b.t_s - a.t_s, 1e-12);
+  auto lerp = [u](double p, double q) { return p + u * (q - p); };
+  return {lerp(a.tip_depth_mm, b.tip_depth_mm), lerp(a.tip_gap_mm, b.tip_gap_mm),
+          lerp(a.needle_angle_deg, b.needle_angle_deg), lerp(a.lift_mm, b.lift_mm)};
+}
+
+// Needle k: finger f = -1 / +1 along x, two needles per finger at +-offset along y. Tips
+// converge: going up a needle leans outward by its angle.
+void needle_segment(const Pose& q, int k, double top_mm, const DemParams& p, Vec3& a, Vec3& b) {
+  const double f = k < 2 ? -1.0 : 1.0;
+  const double yo = (k % 2 == 0 ? -1.0 : 1.0) * p.needle_offset_y_mm;
+  const double ang = q.angle_deg * kPi / 180.0;
+  const double zt = top_mm - q.depth_mm + q.lift_mm;
+  a = Vec3{f * 0.5 * q.gap_mm, yo, zt};
+  b = a + p.needle_length_mm * Vec3{f * std::sin(ang), 0.0, std::cos(ang)};
+  a = 1e-3 * a;
+  b = 1e-3 * b;
+}
+
+void write_vtk(const std::string& dir, int frame, const Engine& e) {
+  char name[64];
+  std::snprintf(name, sizeof name, "/plug_%05d.vtk", frame);
+  std::ofstream f(dir + name);
+  if (!f) throw rowfeed::hal::ConfigError("dem: --vtk: cannot write " + dir + name);
+  const std::size_t n = e.size();
+  f << "# vtk DataFile Version 3.0\nrowfeed dem plug t=" << e.time_s()
+    << "\nASCII\nDATASET POLYDATA\nPOINTS " << n << " double\n";
+  for (std::size_t i = 0; i < n; ++i) f << e.x[i] << ' ' << e.y[i] << ' ' << e.z[i] << '\n';
+  f << "VERTICES " << n << ' ' << 2 * n << '\n';
+  for (std::size_t i = 0; i < n; ++i) f << "1 " << i << '\n';
+  f << "POINT_DATA " << n << "\nSCALARS radius double 1\nLOOKUP_TABLE default\n";
+  for (std::size_t i = 0; i < n; ++i) f << e.r[i] << '\n';
+  f << "VECTORS v double\n";
+  for (std::size_t i = 0; i < n; ++i) f << e.vx[i] << ' ' << e.vy[i] << ' ' << e.vz[i] << '\n';
+}
+
+void write_vtk_needles(const std::string& dir, int frame, Engine& e, int ncap) {
+  char name[64];
+  std::snprintf(name, sizeof name, "/needles_%05d.vtk", frame);
+  std::ofstream f(dir + name);
+  f << "# vtk DataFile Version 3.0\nrowfeed dem needles\nASCII\nDATASET POLYDATA\nPOINTS "
+    << 2 * ncap << " double\n";
+  for (int k = 0; k < ncap; ++k) {
+    const Capsule& c = e.capsule(k);
+    f << c.a.x << ' ' << c.a.y << ' ' << c.a.z << '\n' << c.b.x << ' ' << c.b.y << ' ' << c.b.z << '\n';
+  }
+  f << "LINES " << ncap << ' ' << 3 * ncap << '\n';
+  for (int k = 0; k < ncap; ++k) f << "2 " << 2 * k << ' ' << 2 * k + 1 << '\n';
+}
+}  // namespace
+
+std::vector<plant::NeedleSample> seed000_path(double depth_mm, double clamp_start_mm,
+                                              double speed_mm_s, double needle_angle_deg,
+                                              double lift_mm) {
+  if (!(depth_mm > 0 && depth_mm < 200))
+    throw rowfeed::hal::ConfigError("dem: --depth: expected 0 < mm < 200, got " + std::to_string(depth_mm));
+  if (!(clamp_start_mm >= 0 && clamp_start_mm <= depth_mm))
+    throw rowfeed::hal::ConfigError("dem: --clamp-start: expected 0 <= mm <= depth, got " +
+                                    std::to_string(clamp_start_mm));
+  if (!(speed_mm_s > 1 && speed_mm_s < 5000))
+    throw rowfeed::hal::ConfigError("dem: --speed: expected 1 < mm/s < 5000, got " + std::to_string(speed_mm_s));
+  constexpr double kOpen = 23.91, kClosed = 7.15;  // seed 000 §2: tip distance open/closed
+  constexpr double kClampS = 0.2;                   // seed 000 Table 3: STEP(0.096..0.296)
+  constexpr double kHoldS = 0.03, kLiftMmS = 200.0, kSettleS = 0.03;
+  const double t_ins = depth_mm / speed_mm_s;
+  double lo = 0.0, hi = t_ins;  // t at which depth(t) = clamp start
+  for (int it = 0; it < 60; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (depth_mm * step_blend(mid / t_ins) < clamp_start_mm ? lo : hi) = mid;
+  }
+  const double t_c = hi;
+  const double t_grip = std::max(t_ins, t_c + kClampS) + kHoldS;
+  const double t_lift = lift_mm / kLiftMmS;
+  const double t_end = t_grip + t_lift + kSettleS;
+  std::vector<plant::NeedleSample> path;
+  for (int k = 0;; ++k) {
+    const double t = std::min(k * 1e-3, t_end);
+    plant::NeedleSample s;
+    s.t_s = t;
+    s.tip_depth_mm = depth_mm * step_blend(t / t_ins);
+    s.tip_gap_mm = kOpen + (kClosed - kOpen) * step_blend((t - t_c) / kClampS);
+    s.needle_angle_deg = needle_angle_deg;
+    s.lift_mm = lift_mm * step_blend((t - t_grip) / t_lift);
+    path.push_back(s);
+    if (t >= t_end) break;
+  }
+  return path;
+}
+
+plant::PickConditions seed000_conditions(int cells, double depth_mm, double clamp_start_mm,
+                                         double speed_mm_s) {
+  const CellGeometry g = CellGeometry::for_tray(cells);
+  plant::PickConditions c;
+  c.tray_cells = cells;
+  c.cell_top_mm = g.top_mm;
+  c.cell_bottom_mm = g.bottom_mm;
+  c.cell_depth_mm = g.depth_mm;
+  c.needle_diameter_mm = 2.5;  // seed 000 §2: 2.5 mm needles at 11 deg break the fewest plugs
+  c.path = seed000_path(depth_mm, clamp_start_mm, speed_mm_s);
+  c.insertion_depth_mm = depth_mm;
+  c.clamp_start_depth_mm = clamp_start_mm;
+  c.insertion_speed_mm_s = speed_mm_s;
+  return c;
+}
+
+PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
+  const DemParams& p = setup.params;
+  std::vector<plant::NeedleSample> path = cond.path;
+  if (path.empty())
+    path = seed000_path(cond.insertion_depth_mm > 0 ? cond.insertion_depth_mm : 34.0,
+                        cond.clamp_start_depth_mm,
+                        cond.insertion_speed_mm_s > 0 ? cond.insertion_speed_mm_s : 280.0);
+  Engine e = make_engine(setup);
+  const Packing& pk = *setup.packing;
+  const double top = pk.top_mm;
+  const double needle_r = 0.5 * cond.needle_diameter_mm * 1e-3;
+  for (int k = 0; k < 4; ++k) e.add_capsule(Capsule{{}, {}, needle_r, {}, true});
+  const double dt = e.dt_s();
+  const double t_end = path.back().t_s;
+  const auto nsteps = static_cast<std::uint64_t>(std::ceil(t_end / dt));
+  double t_grip = t_end;  // first time the arm lifts
+  for (const auto& s : path)
+    if (s.lift_mm > 0) {
+      t_grip = s.t_s;
+      break;
+    }
+  const double lift_final = path.back().lift_mm;
+
+  PickResult res;
+  res.particles = static_cast<int>(e.size());
+  res.dt_s = dt;
+  res.rayleigh_time_s = rayleigh_time_s(pk.r_min_mm * 1e-3, p.particle);
+  res.root_bonds_total = static_cast<int>(e.bonds_total());
+  double z0 = 0.0, mass = 0.0;
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    z0 += e.m[i] * e.z[i];
+    mass += e.m[i];
+  }
+  z0 /= std::max(mass, 1e-30);
+
+  std::size_t cursor = 0;
+  Vec3 a[4], b[4], a_next[4], b_next[4];
+  Pose q = pose_at(path, cursor, 0.0);
+  for (int k = 0; k < 4; ++k) needle_segment(q, k, top, p, a[k], b[k]);
+  const std::size_t window = std::max<std::size_t>(1, static_cast<std::size_t>(1e-3 / dt));
+  std::vector<double> ring(window, 0.0);
+  double ring_sum = 0.0;
+  bool sampled = false;
+  int frame = 0;
+  double next_frame = 0.0;
+  std::vector<double> forces, overlaps;
+  for (std::uint64_t s = 0; s < nsteps; ++s) {
+    const double t1 = static_cast<double>(s + 1) * dt;
+    q = pose_at(path, cursor, t1);
+    for (int k = 0; k < 4; ++k) {
+      needle_segment(q, k, top, p, a_next[k], b_next[k]);
+      Capsule& c = e.capsule(k);
+      c.a = a_next[k];
+      c.b = b_next[k];
+      c.vel_m_s = (1.0 / dt) * (a_next[k] - a[k]);
+      a[k] = a_next[k];
+      b[k] = b_next[k];
+    }
+    if (!sampled && t1 >= t_grip) {  // grip complete: the state Figs. 16-21 show
+      e.collect_contacts(forces, overlaps);
+      res.force_p10_n = percentile(forces, 0.10);
+      res.force_p90_n = percentile(forces, 0.90);
+      res.overlap_p10_mm = percentile(overlaps, 0.10) * 1e3;
+      res.overlap_p90_mm = percentile(overlaps, 0.90) * 1e3;
+      res.contacts_per_particle = 2.0 * static_cast<double>(forces.size()) / std::max<double>(1, static_cast<double>(e.size()));
+      double gx = 0.0;
+      for (int k = 0; k < 4; ++k) gx += std::fabs(e.capsule_force_n(k).x);
+      res.grip_force_n = 0.5 * gx;
+      sampled = true;
+    }
+    e.step();
+    double up = 0.0;
+    for (int k = 0; k < 4; ++k) up -= e.capsule_force_n(k).z;
+    ring_sum += up - ring[s % window];
+    ring[s % window] = up;
+    if (t1 >= t_grip && s + 1 >= window)
+      res.pull_out_force_n = std::max(res.pull_out_force_n, ring_sum / static_cast<double>(window));
+    if (!setup.vtk_dir.empty() && t1 >= next_frame) {
+      write_vtk(setup.vtk_dir, frame, e);
+      write_vtk_needles(setup.vtk_dir, frame, e, 4);
+      ++frame;
+      next_frame += setup.vtk_every_s;
+    }
+  }
+  res.steps = e.steps();
+  res.sim_time_s = e.time_s();
+  res.root_bonds_broken = static_cast<int>(e.bonds_broken());
+
+  // The main cluster: bonds + touching pairs; the one held by the needles.
+  const std::size_t n = e.size();
+  UnionFind uf(n);
+  for (std::size_t k = 0; k < e.bonds_total(); ++k)
+    if (e.bond_alive()[k]) uf.unite(e.bond_i()[k], e.bond_j()[k]);
+  std::vector<std::pair<int, int>> touching;
+  e.touching_pairs(touching);
+  for (auto [i, j] : touching) uf.unite(i, j);
+  std::vector<double> comp_mass(n, 0.0);
+  std::vector<char> held(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    comp_mass[static_cast<std::size_t>(uf.find(static_cast<int>(i)))] += e.m[i];
+    const Vec3 pt{e.x[i], e.y[i], e.z[i]};
+    for (int k = 0; k < 4; ++k) {
+      const Capsule& c = e.capsule(k);
+      const Vec3 ab = c.b - c.a;
+      const double tt = std::clamp(dot(pt - c.a, ab) / dot(ab, ab), 0.0, 1.0);
+      const Vec3 d = pt - (c.a + tt * ab);
+      if (std::sqrt(dot(d, d)) < c.radius_m + 1.1 * e.r[i]) held[static_cast<std::size_t>(uf.find(static_cast<int>(i)))] = 1;
+    }
+  }
+  int best = -1;
+  for (std::size_t i = 0; i < n; ++i)
+    if (held[i] && (best < 0 || comp_mass[i] > comp_mass[static_cast<std::size_t>(best)])) best = static_cast<int>(i);
+  // Carried: in the held cluster and risen with the claw (at least half the lift).
+  double cm = 0.0, cz = 0.0, cvz = 0.0;
+  if (best >= 0)
+    for (std::size_t i = 0; i < n; ++i)
+      if (uf.find(static_cast<int>(i)) == best &&
+          (e.z[i] - pk.z_mm[i] * 1e-3) * 1e3 >= 0.5 * lift_final) {
+        cm += e.m[i];
+        cz += e.m[i] * e.z[i];
+        cvz += e.m[i] * e.vz[i];
+      }
+  const double frac = cm / std::max(mass, 1e-30);
+  const double rise_mm = cm > 0 ? (cz / cm - z0) * 1e3 : 0.0;
+  res.mass_lost_fraction = 1.0 - frac;
+  res.lifted = frac >= p.lifted_mass_fraction && rise_mm >= 0.5 * lift_final;
+  res.broken = res.lifted && res.mass_lost_fraction > p.broken_mass_fraction;
+  res.release_speed_mm_s = cm > 0 ? cvz / cm * 1e3 : 0.0;
+  return res;
+}
+
+std::vector<std::pair<double, double>> compression_test(const PlugSetup& setup, double max_mm,
+                                                        double step_mm, double speed_mm_s) {
+  Engine e = make_engine(setup);
+  for (int k = 1; k <= 4; ++k) e.plane(k).active = false;
+  double ext = 0.0;
+  for (std::size_t i = 0; i < e.size(); ++i) ext = std::max(ext, std::fabs(e.x[i]) + e.r[i]);
+  const int left = e.add_plane(Plane{{1, 0, 0}, -ext, {}, true});
+  const int right = e.add_plane(Plane{{-1, 0, 0}, -ext, {}, true});
+  const double v = 0.5 * speed_mm_s * 1e-3;  // each plate; deformation = total width change
+  const double dt = e.dt_s();
+  std::vector<std::pair<double, double>> out;
+  const std::size_t window = std::max<std::size_t>(1, static_cast<std::size_t>(2e-3 / dt));
+  std::vector<double> ring(window, 0.0);
+  double next = 0.0;
+  const double t_relax = 0.01;  // plates touch, plug relaxes without side walls
+  for (std::uint64_t s = 0;; ++s) {
+    const double t = static_cast<double>(s) * dt;
+    const double travel = std::clamp(v * (t - t_relax), 0.0, 0.5 * max_mm * 1e-3);
+    const bool moving = t > t_relax && travel < 0.5 * max_mm * 1e-3;
+    for (int k : {left, right}) {
+      e.plane(k).offset_m = -ext + travel;
+      e.plane(k).vel_m_s = moving ? Vec3{k == left ? v : -v, 0, 0} : Vec3{};
+    }
+    e.step();
+    ring[s % window] =
+        0.5 * (std::fabs(e.plane_force_n(left).x) + std::fabs(e.plane_force_n(right).x));
+    const double x_mm = 2.0 * travel * 1e3;
+    if (s + 1 >= window && x_mm + 1e-9 >= next) {
+      double sum = 0.0;
+      for (double f : ring) sum += f;
+      out.emplace_back(next, sum / static_cast<double>(window));
+      next += step_mm;
+      if (next > max_mm + 1e-9) break;
+    }
+  }
+  return out;
+}
+
+}  // namespace rowfeed::plant::dem

@@ -1,0 +1,1 @@
+rowfeed_test(test_plant_dem rowfeed_dem)

@@ -1,0 +1,179 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <numbers>
+
+#include "plant/dem/dem_plug_model.hpp"
+#include "plant/dem/engine.hpp"
+#include "plant/dem/pick.hpp"
+#include "plant/dem/params.hpp"
+
+#include <nlohmann/json.hpp>
+
+using namespace rowfeed::plant::dem;
+namespace plant = rowfeed::plant;
+
+namespace {
+DemParams no_gravity() {
+  DemParams p;
+  p.gravity_m_s2 = 0.0;
+  return p;
+}
+
+// Small, coarse plugs keep the suite fast; physics is the same at any resolution.
+DemParams small_plug() {
+  DemParams p;
+  p.target_particles = 260;
+  return p;
+}
+
+std::shared_ptr<const Packing> small_packing() {
+  static PackingCache cache;  // test-local; the library keeps no global state
+  return cache.get(small_plug(), CellGeometry::for_tray(72), 7);
+}
+
+plant::PickConditions short_pick(double lift_mm = 50.0) {
+  plant::PickConditions c = seed000_conditions(72, 34.0, 4.0);
+  c.path = seed000_path(34.0, 4.0, 280.0, 11.0, lift_mm);
+  return c;
+}
+}  // namespace
+
+TEST_CASE("Rayleigh time of the smallest peer particle (r = 0.5 mm) is 3.82e-5 s") {
+  // pi r sqrt(rho/G) / (0.1631 nu + 0.8766) with seed 000 Table 6: 3.82e-5 s (peers' README).
+  CHECK(rayleigh_time_s(0.5e-3, Material{}) == Approx(3.82e-5).epsilon(0.002));
+  CHECK(DemParams{}.particle.youngs_pa() == Approx(3.98e6).epsilon(0.001));
+}
+
+TEST_CASE("two-particle Hertz normal force and SJKR pull match the closed forms") {
+  DemParams p = no_gravity();
+  p.particle_particle.cohesion_j_m3 = 0.0;
+  p.dt_s = 1e-12;  // positions do not move: the force is the static one
+  const double r = 1e-3, ov = 2e-5;
+  Engine e(p);
+  e.set_particles({0.0, 2 * r - ov}, {0.0, 0.0}, {0.01, 0.01}, {r, r});
+  e.step();
+  // E* = E / (2 (1 - nu^2)), R* = r / 2: F = 4/3 E* sqrt(R* ov) ov
+  const double es = p.particle.youngs_pa() / (2 * (1 - p.particle.poisson * p.particle.poisson));
+  const double f = 4.0 / 3.0 * es * std::sqrt(0.5 * r * ov) * ov;
+  CHECK(-e.fx[0] == Approx(f).epsilon(1e-6));
+  CHECK(e.fx[1] == Approx(f).epsilon(1e-6));
+
+  DemParams pc = p;
+  pc.particle_particle.cohesion_j_m3 = 2e4;
+  Engine c(pc);
+  c.set_particles({0.0, 2 * r - ov}, {0.0, 0.0}, {0.01, 0.01}, {r, r});
+  c.step();
+  // Lens circle of equal spheres at distance d: a^2 = r^2 - d^2/4.
+  const double d = 2 * r - ov;
+  const double area = std::numbers::pi * (r * r - d * d / 4);
+  CHECK(-c.fx[0] == Approx(f - 2e4 * area).epsilon(1e-6));
+}
+
+TEST_CASE("normal impact restitution is the set value within 5 %") {
+  for (double e_set : {0.2, 0.6}) {
+    DemParams p = no_gravity();
+    p.particle_particle.cohesion_j_m3 = 0.0;
+    p.particle_particle.restitution = e_set;
+    p.dt_fraction_of_rayleigh = 0.05;
+    Engine e(p);
+    const double r = 1e-3;
+    e.set_particles({-1.05 * r, 1.05 * r}, {0, 0}, {0.05, 0.05}, {r, r});
+    e.vx[0] = 0.1;
+    e.vx[1] = -0.1;
+    for (int k = 0; k < 200000 && !(e.x[1] - e.x[0] > 2.05 * r && e.vx[1] > 0); ++k) e.step();
+    const double e_out = (e.vx[1] - e.vx[0]) / 0.2;
+    CHECK(e_out == Approx(e_set).epsilon(0.05));
+  }
+}
+
+TEST_CASE("a settled packing: solid fraction in the random-packing band, same seed same bits") {
+  const Packing a = fill_cell(small_plug(), CellGeometry::for_tray(72), 7);
+  // Peer LIGGGHTS packing of the same cell: 0.531. Coarse cohesive frictional spheres with
+  // walls of a few diameters: between loose random (~0.50 with walls) and dense random 0.64.
+  CHECK(a.solid_fraction > 0.45);
+  CHECK(a.solid_fraction < 0.64);
+  CHECK(a.top_mm > 0.8 * 44.0);
+  CHECK(a.top_mm < 44.0 + 1e-9);
+  CHECK(a.contacts_per_particle > 2.5);
+  const auto b = small_packing();  // same params, cell and seed via the cache
+  REQUIRE(b->size() == a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) REQUIRE(b->x_mm[i] == a.x_mm[i]);
+}
+
+TEST_CASE("a short pick is deterministic: twice, and on 1 vs 2 threads") {
+  DemModelOptions o;
+  o.params = small_plug();
+  o.packing_variants = 1;
+  std::vector<plant::PickConditions> cs(2, short_pick(20.0));
+  std::vector<plant::Seedling> ss(2);
+  ss[0].seed = 11;
+  ss[1].seed = 12;
+  ss[1].root_binding = 0.5;
+  o.threads = 1;
+  DemPlugModel one(o);
+  o.threads = 2;
+  DemPlugModel two(o);
+  const auto r1 = one.pick_row(cs, ss);
+  const auto r2 = two.pick_row(cs, ss);
+  const auto r3 = one.pick_row(cs, ss);
+  for (std::size_t k = 0; k < 2; ++k) {
+    CHECK(r1[k].pull_out_force_n == r2[k].pull_out_force_n);
+    CHECK(r1[k].mass_lost_fraction == r2[k].mass_lost_fraction);
+    CHECK(r1[k].root_damage == r2[k].root_damage);
+    CHECK(r1[k].pull_out_force_n == r3[k].pull_out_force_n);
+    CHECK(r1[k].lifted == r3[k].lifted);
+  }
+  CHECK(r1[0].pull_out_force_n != r1[1].pull_out_force_n);  // different seedlings differ
+}
+
+TEST_CASE("needles in a loose packing lift nothing; with strong root bonds the plug comes out") {
+  PlugSetup loose;
+  loose.params = small_plug();
+  loose.params.particle_particle.cohesion_j_m3 = 0.0;
+  loose.packing = small_packing();
+  loose.seedling.root_binding = 0.0;  // no bonds
+  const PickResult a = run_pick(loose, short_pick());
+  CHECK_FALSE(a.lifted);
+  CHECK(a.mass_lost_fraction > 0.7);
+  CHECK(a.root_bonds_total == 0);
+
+  PlugSetup bonded = loose;
+  bonded.params.bond_probability = 1.0;
+  bonded.params.bond_tensile_pa = 1e7;
+  bonded.params.bond_shear_pa = 1e7;
+  bonded.seedling.root_binding = 1.0;
+  const PickResult b = run_pick(bonded, short_pick());
+  CHECK(b.root_bonds_total > static_cast<int>(b.particles));
+  CHECK(b.lifted);
+  CHECK(b.mass_lost_fraction < 0.15);
+  // Lifting the whole plug takes at least its weight (rho * phi * V g).
+  const Packing& pk = *loose.packing;
+  double m = 0;
+  for (double r : pk.r_mm) m += 793.85 * 4.0 / 3.0 * std::numbers::pi * std::pow(r * 1e-3, 3);
+  CHECK(b.pull_out_force_n > 0.9 * m * 9.81);
+}
+
+TEST_CASE("surrogate table: exact at nodes, linear between, clamped outside") {
+  SurrogateTable t;
+  t.axes = {std::vector<double>{30, 38}, {2, 6}, {280}, {40}, {1.0}};
+  // value = depth + 10 * clamp in every output column (multilinear reproduces it exactly)
+  for (double d : t.axes[0])
+    for (double c : t.axes[1]) t.values.push_back({d + 10 * c, 0, 0, 0, 0});
+  CHECK(t.eval({30, 2, 280, 40, 1})[0] == Approx(50));
+  CHECK(t.eval({34, 5, 999, 0, 7})[0] == Approx(84));
+  CHECK(t.eval({50, 6, 280, 40, 1})[0] == Approx(98));
+  const auto back = SurrogateTable::from_json(t.to_json());
+  CHECK(back.eval({34, 5, 280, 40, 1})[0] == Approx(84));
+}
+
+TEST_CASE("DEM params from JSON name the bad key") {
+  nlohmann::json j = {{"bond_tensile_pa", 5e4}, {"particle", {{"poisson", 0.3}}}};
+  const DemParams p = dem_params_from_json(j);
+  CHECK(p.bond_tensile_pa == 5e4);
+  CHECK(p.particle.poisson == 0.3);
+  CHECK_THROWS_WITH(dem_params_from_json({{"bond_tensil_pa", 1.0}}),
+                    Catch::Contains("bond_tensil_pa") && Catch::Contains("unknown"));
+  CHECK_THROWS_WITH(dem_params_from_json({{"particle", {{"poisson", "x"}}}}),
+                    Catch::Contains("particle.poisson") && Catch::Contains("number"));
+}

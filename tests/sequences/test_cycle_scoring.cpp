@@ -1,0 +1,91 @@
+// The cycle test end to end: the feeder program on the simulated machine, every seedling
+// scored by the plant. Targets from seed 000 Table 7 (72-cell cucumber, 2 trays per rate):
+// S = 99.28 / 97.86 / 96.45 % at 16 / 20 / 24 picks per minute.
+#include <catch2/catch.hpp>
+
+#include "cycle_run.hpp"
+#include "line.hpp"
+
+using namespace rowfeed;
+
+namespace {
+tools::RateResult run(double rate, std::uint64_t seed = 1, int cells = 72) {
+  tools::CycleTestOptions o;
+  o.tray_cells = cells;
+  o.trays = 2;
+  o.seed = seed;
+  return tools::run_cycle_test(rowfeed::test::common(), o, rate);
+}
+}  // namespace
+
+TEST_CASE("72-cell, 2 trays, seed 1: the trial's pattern", "[cycletest]") {
+  const auto r16 = run(16), r20 = run(20), r24 = run(24);
+  for (const auto* r : {&r16, &r20, &r24}) {
+    INFO("rate " << r->rate_per_min);
+    CHECK_FALSE(r->alarm);
+    CHECK(r->cells == 144);
+    CHECK(r->rows == 24);
+    // seed 000: 138-141 of 144 cells held a seedling; ours are drawn at 3 % empty.
+    CHECK(r->seedlings >= 134);
+    CHECK(r->seedlings <= 144);
+    CHECK(r->success_pct >= 96.0);
+    CHECK(r->broken < 0.01 * r->seedlings);
+    CHECK(r->pick_failures + r->broken + r->drop_failures + r->seedlings * r->success_pct / 100.0 ==
+          Approx(r->seedlings));
+    // The mechanics keep the pace: at most the tray-change row starts late.
+    CHECK(r->achieved_rate_per_min == Approx(r->rate_per_min).epsilon(0.01));
+  }
+  CHECK(r24.drop_failures >= r16.drop_failures);
+  CHECK(r24.drop_failures > 0);
+}
+
+TEST_CASE("over seeds, success falls and drop failures rise with the rate", "[cycletest]") {
+  double s16 = 0, s24 = 0;
+  int d16 = 0, d24 = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    const auto a = run(16, seed), b = run(24, seed);
+    s16 += a.success_pct;
+    s24 += b.success_pct;
+    d16 += a.drop_failures;
+    d24 += b.drop_failures;
+  }
+  CHECK(s16 > s24);
+  CHECK(d24 > d16);
+  CHECK(s24 / 6 >= 96.0);
+}
+
+TEST_CASE("same seed, same trace: the run is bit-identical", "[cycletest][determinism]") {
+  const auto a = run(24, 3), b = run(24, 3);
+  REQUIRE(a.cells_detail.size() == b.cells_detail.size());
+  for (std::size_t i = 0; i < a.cells_detail.size(); ++i) {
+    CHECK(a.cells_detail[i].fate == b.cells_detail[i].fate);
+    CHECK(a.cells_detail[i].landing_error_mm == b.cells_detail[i].landing_error_mm);
+    CHECK(a.cells_detail[i].pick.grip_force_n == b.cells_detail[i].pick.grip_force_n);
+  }
+  CHECK(a.sim_s == b.sim_s);
+  CHECK(a.substeps == b.substeps);
+  const auto c = run(24, 4);
+  bool differs = false;
+  for (std::size_t i = 0; i < std::min(a.cells_detail.size(), c.cells_detail.size()); ++i)
+    differs = differs || a.cells_detail[i].landing_error_mm != c.cells_detail[i].landing_error_mm;
+  CHECK(differs);
+}
+
+TEST_CASE("105 and 128 cells with their recipes", "[cycletest]") {
+  for (int cells : {105, 128}) {
+    const auto r = run(24, 1, cells);
+    INFO(cells << " cells");
+    CHECK_FALSE(r.alarm);
+    CHECK(r.cells == 2 * cells);
+    CHECK(r.success_pct >= 96.0);
+  }
+}
+
+TEST_CASE("a rate the mechanics cannot keep runs late and names the bottleneck", "[cycletest]") {
+  const auto r = run(40);
+  CHECK_FALSE(r.alarm);
+  CHECK(r.late_cycles > 0);
+  CHECK(r.achieved_rate_per_min < 38.0);
+  CHECK(r.achieved_rate_per_min > 20.0);
+  CHECK_FALSE(r.limited_by.empty());
+}
