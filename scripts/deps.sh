@@ -3,7 +3,8 @@
 # apt-get itself; otherwise it prints the one line to run and fails.
 set -euo pipefail
 PKGS=(build-essential cmake ninja-build libboost-dev libeigen3-dev libspdlog-dev
-      nlohmann-json3-dev catch2 libcli11-dev libmodbus-dev)
+      nlohmann-json3-dev catch2 libcli11-dev libmodbus-dev libedit-dev pkg-config
+      sigrok-cli librsvg2-bin)  # the last two: test dependencies (trace and plot tests)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -7,6 +7,7 @@
 
 #include "commands.hpp"
 #include "cycle_run.hpp"
+#include "trace_recorder.hpp"
 
 namespace rowfeed::tools {
 
@@ -211,10 +212,13 @@ void register_cycletest(CLI::App& app) {
   cmd->add_option("--recipe", o->test.recipe_file, "recipe JSON (default config/recipes/tray<N>.json)");
   cmd->add_option("--fault", o->test.faults, "inject a plant fault NAME:KIND[@SECONDS]");
   cmd->add_option("--json", o->json_file, "write the results as JSON");
+  auto trace = std::make_shared<std::string>();  // hook of `rowfeed trace` (trace_recorder.hpp)
+  cmd->add_option("--trace", *trace, "also record the first rate's run: FILE.vcd, .csv or .jsonl");
   cmd->add_flag("--max-rate", o->max_rate, "find the highest rate the mechanics keep up with");
   cmd->add_flag("!--no-progress", o->progress, "no progress bar");
-  cmd->callback([o] {
+  cmd->callback([o, trace] {
     apply_log_level(o->common.log_level);
+    if (!trace->empty()) trace_cycle_test(o->common, o->test, o->rates.front(), *trace);
     run(*o);
   });
 }

@@ -7,5 +7,8 @@ namespace rowfeed::tools {
 void register_run(CLI::App& app);
 void register_bench(CLI::App& app);
 void register_cycletest(CLI::App& app);
+void register_step(CLI::App& app);
+void register_trace(CLI::App& app);
+void register_plot(CLI::App& app);
 
 }  // namespace rowfeed::tools

@@ -1,0 +1,1 @@
+rowfeed_test(test_tools rowfeed_tools)

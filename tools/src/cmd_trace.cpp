@@ -1,0 +1,88 @@
+// `rowfeed trace`: record a feeder run (signal changes, axis and needle-tip samples) to
+// VCD, CSV and/or JSON Lines, streaming.
+#include <cstdio>
+
+#include "commands.hpp"
+#include "cycle_run.hpp"
+#include "stepper_feeder.hpp"
+#include "trace_recorder.hpp"
+
+namespace rowfeed::tools {
+
+namespace {
+
+struct TraceOptions {
+  CommonOptions common;
+  FeederSimOptions sim;
+  std::string vcd, csv, jsonl;
+  int rows = 0;
+  double sample_hz = 100.0;
+};
+
+}  // namespace
+
+int record_feeder_run(FeederSim& sim, TraceRecorder& rec, int rows) {
+  sim.after_scan = [&] { rec.on_scan(sim.last_scan_time(), sim.rig.backend->state()); };
+  sim.program->start();
+  const int total = rows > 0 ? rows : sim.recipe.rows * sim.trays;
+  const double max_s = 30.0 + 3.0 * total * sim.recipe.cycle_period_s() + 10.0 * sim.trays;
+  while (hal::to_seconds(sim.task->now()) < max_s && sim.program->counters().rows < total &&
+         !sim.program->finished() && !sim.rig.alarms.any_active())
+    sim.scan();
+  rec.finish(sim.last_scan_time());
+  sim.after_scan = nullptr;
+  return sim.program->counters().rows;
+}
+
+std::unique_ptr<TraceWriter> writer_for(const std::string& file) {
+  auto ends = [&](const char* ext) {
+    const std::string e(ext);
+    return file.size() >= e.size() && file.compare(file.size() - e.size(), e.size(), e) == 0;
+  };
+  if (ends(".vcd")) return make_vcd_writer(file);
+  if (ends(".csv")) return make_csv_writer(file);
+  if (ends(".jsonl")) return make_jsonl_writer(file);
+  throw hal::ConfigError("--trace " + file + ": give a .vcd, .csv or .jsonl file");
+}
+
+int trace_cycle_test(const CommonOptions& common, const CycleTestOptions& opt, double rate_per_min,
+                     const std::string& file) {
+  FeederSim sim(common, FeederSimOptions{opt.tray_cells, opt.trays, opt.seed, rate_per_min, opt.faults, opt.plug,
+                                         opt.recipe_file});
+  TraceRecorder rec(*sim.rig.image);
+  rec.add_writer(writer_for(file));
+  return record_feeder_run(sim, rec, 0);
+}
+
+void register_trace(CLI::App& app) {
+  auto o = std::make_shared<TraceOptions>();
+  auto* cmd = app.add_subcommand("trace", "record a feeder run: VCD (GTKWave, sigrok), CSV, JSON Lines");
+  add_common_options(*cmd, o->common);
+  cmd->add_option("--vcd", o->vcd, "write a VCD file (1 ms timescale)");
+  cmd->add_option("--csv", o->csv, "write CSV: t_s,signal,value,forced");
+  cmd->add_option("--jsonl", o->jsonl, "write JSON Lines");
+  cmd->add_option("--rows", o->rows, "stop after this many rows (0: every row of every tray)")->capture_default_str();
+  cmd->add_option("--tray", o->sim.tray_cells, "tray type: 72, 105 or 128")
+      ->capture_default_str()
+      ->check(CLI::IsMember({72, 105, 128}));
+  cmd->add_option("--trays", o->sim.trays, "trays")->capture_default_str();
+  cmd->add_option("--seed", o->sim.seed, "seed")->capture_default_str();
+  cmd->add_option("--rate", o->sim.rate_per_min, "picks per minute (default: the recipe's)");
+  cmd->add_option("--sample-hz", o->sample_hz, "sample rate of positions, simulated time")->capture_default_str();
+  cmd->callback([o] {
+    apply_log_level(o->common.log_level);
+    if (o->vcd.empty() && o->csv.empty() && o->jsonl.empty())
+      throw hal::ConfigError("trace: give at least one of --vcd, --csv, --jsonl");
+    FeederSim sim(o->common, o->sim);
+    TraceRecorder rec(*sim.rig.image, o->sample_hz);
+    if (!o->vcd.empty()) rec.add_writer(make_vcd_writer(o->vcd));
+    if (!o->csv.empty()) rec.add_writer(make_csv_writer(o->csv));
+    if (!o->jsonl.empty()) rec.add_writer(make_jsonl_writer(o->jsonl));
+    const int rows = record_feeder_run(sim, rec, o->rows);
+    std::printf("trace: %d rows, %.3f s simulated, %llu events\n", rows, hal::to_seconds(sim.task->now()),
+                static_cast<unsigned long long>(rec.events()));
+    if (auto a = sim.rig.alarms.first_active()) std::printf("ALARM: %s: %s\n", a->name.c_str(), a->text.c_str());
+  });
+}
+
+}  // namespace rowfeed::tools

@@ -1,0 +1,85 @@
+#pragma once
+/// \file The terminal stepper's engine: the PLC's online mode on a simulated feeder run.
+/// One command line in, its output lines out (the front end in cmd_step.cpp only reads lines
+/// and prints), so scripts, pipes, a terminal and the tests all see the same text.
+///
+/// `write SIGNAL VALUE` puts a value in the process image for one scan (the next): inputs
+/// are overwritten by the following input read, outputs by the program. `force SIGNAL VALUE`
+/// holds it in the forcing table until `unforce`; forced signals are marked F everywhere.
+#include <cstdint>
+#include <istream>
+#include <ostream>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "stepper_feeder.hpp"
+#include "trace_recorder.hpp"
+
+namespace rowfeed::tools {
+
+class StepperSession {
+ public:
+  struct Options {
+    int tray_cells = 72;
+    int trays = 1;
+    std::uint64_t seed = 1;
+  };
+  StepperSession(const CommonOptions& common, const Options& opt);
+
+  /// Runs one command line; returns its output, one '\n'-terminated line each, ending with
+  /// the status line "t=… s | STEP (elapsed) | changed: …" (and "watch: …" if any).
+  std::string execute(const std::string& line);
+  bool quit_requested() const { return quit_; }
+  /// Candidates for the last word of `line` (commands, signals, steps, axes, modes).
+  std::vector<std::string> complete(const std::string& line) const;
+  static const std::vector<std::string>& command_names();
+
+  FeederSim& sim() { return sim_; }
+  /// Record every scan to `rec` (not owned; nullptr: none).
+  void set_trace(TraceRecorder* rec);
+
+ private:
+  struct Break {
+    int id = 0;
+    bool on_step = true;
+    int step = -1;
+    std::string signal, op;
+    double value = 0;
+    bool was_true = false;
+  };
+  enum class Stop { none, brk, alarm, waiting, finished };
+
+  std::string dispatch(const std::vector<std::string>& words, std::string& out);
+  void scan_once();
+  Stop check_stops(int prev_step, const std::set<std::string>& alarms_before, std::string& why);
+  std::string status_line(const std::vector<double>& before, const std::vector<char>& forced_before) const;
+  const hal::Symbol* resolve_signal(const std::string& word, std::string& err) const;
+  int resolve_step(const std::string& word, std::string& err) const;
+  bool eval(const Break& b) const;
+  std::set<std::string> active_alarms() const;
+  hal::Duration last_scan_time() const;
+  std::string ready_transition() const;
+
+  // Commands.
+  void cmd_run(const std::vector<std::string>& w, std::string& out);
+  void cmd_break(const std::vector<std::string>& w, std::string& out);
+  void cmd_why(std::string& out) const;
+  void cmd_image(std::string& out) const;
+  void cmd_steps(std::string& out) const;
+  void cmd_alarms(std::string& out) const;
+
+  FeederSim sim_;
+  std::vector<Break> breaks_;
+  int next_break_id_ = 1;
+  std::vector<const hal::Symbol*> watch_;
+  std::vector<std::pair<const hal::Symbol*, double>> pending_writes_;
+  TraceRecorder* trace_ = nullptr;
+  bool quit_ = false;
+};
+
+/// Runs `in` line by line (blank lines skipped), writing "> LINE" then its output, until EOF
+/// or quit: the scripted and piped form of the stepper.
+void run_script(StepperSession& s, std::istream& in, std::ostream& out);
+
+}  // namespace rowfeed::tools
