@@ -6,3 +6,5 @@ target_link_libraries(rowfeed_hal PUBLIC nlohmann_json::nlohmann_json spdlog::sp
 
 # Backends, one library each, in sibling folders.
 add_subdirectory(sim)
+add_subdirectory(modbus_tcp)
+add_subdirectory(realtime)

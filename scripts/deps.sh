@@ -5,6 +5,9 @@ set -euo pipefail
 PKGS=(build-essential cmake ninja-build libboost-dev libeigen3-dev libspdlog-dev
       nlohmann-json3-dev catch2 libcli11-dev libmodbus-dev libedit-dev pkg-config
       sigrok-cli librsvg2-bin)  # the last two: test dependencies (trace and plot tests)
+# Independent Modbus peers and the timer-latency reference, used by tests only (--test).
+TEST_PKGS=(mbpoll python3-pymodbus rt-tests)
+[ "${1:-}" = "--test" ] && PKGS+=("${TEST_PKGS[@]}")
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

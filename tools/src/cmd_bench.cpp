@@ -89,6 +89,7 @@ void register_bench(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "performance figures (not tests)");
   bench->require_subcommand(1);
   auto o = std::make_shared<BenchOptions>();
+  register_bench_realtime(*bench);
   register_bench_dem(*bench);
   auto* scan = bench->add_subcommand("scan", "simulated seconds per wall second of the homing run");
   add_common_options(*scan, o->common);

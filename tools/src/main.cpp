@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   rowfeed::tools::register_plot(app);
   rowfeed::tools::register_dem_commands(app);
   rowfeed::tools::register_bench(app);
+  rowfeed::tools::register_plant_server(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,177 @@
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include <catch2/catch.hpp>
+#include <modbus/modbus.h>
+#include <nlohmann/json.hpp>
+
+#include "hal/config_error.hpp"
+#include "hal/modbus_tcp/modbus_backend.hpp"
+#include "plant_server.hpp"
+
+using namespace rowfeed;
+using namespace rowfeed::hal::modbus_tcp;
+
+namespace {
+const std::string kConfig = std::string(ROWFEED_SOURCE_DIR) + "/config";
+
+nlohmann::json base_map() { return hal::load_json_file(kConfig + "/io_map.json"); }
+
+// A port the kernel has just handed out on loopback (free now; nobody else asks for it).
+int free_port() {
+  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t n = sizeof a;
+  ::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &n);
+  ::close(s);
+  return ntohs(a.sin_port);
+}
+
+struct ServerThread {
+  tools::PlantServer server;
+  std::atomic<bool> stop{false};
+  std::thread th;
+  explicit ServerThread(const tools::PlantServerOptions& o) : server(o), th([this] { server.serve(stop); }) {}
+  ~ServerThread() {
+    stop = true;
+    th.join();
+  }
+};
+
+tools::PlantServerOptions server_options(int port, bool lockstep) {
+  tools::PlantServerOptions o;
+  o.common.config_dir = kConfig;
+  o.listen = "127.0.0.1:" + std::to_string(port);
+  o.lockstep = lockstep;
+  return o;
+}
+
+template <class F>
+bool eventually(F f, double seconds = 5.0) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    if (f()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return f();
+}
+}  // namespace
+
+TEST_CASE("float64 crosses the registers bit for bit, float32 and int16 round as IEEE and scale", "[io_map]") {
+  std::uint16_t r[4];
+  for (double v : {0.1, -1234.5678901234567, 1e-300, 371.0 / 3.0}) {
+    for (bool little : {false, true}) {
+      encode(v, Format::float64, little, r);
+      CHECK(decode(r, Format::float64, little) == v);
+    }
+  }
+  encode(0.1, Format::float32, false, r);
+  CHECK(decode(r, Format::float32, false) == static_cast<double>(0.1f));
+  // 0x3DCCCCCD is 0.1f: high word first.
+  CHECK(r[0] == 0x3DCC);
+  CHECK(r[1] == 0xCCCD);
+  // An S7 analog input: 0..27648 counts = 0..50 mm.
+  AnalogPoint p{{Table::input_register, 0}, Format::int16, 50.0 / 27648.0, 0.0};
+  encode(to_raw(p, 25.0), Format::int16, false, r);
+  CHECK(r[0] == 13824);
+  CHECK(to_engineering(p, decode(r, Format::int16, false)) == Approx(25.0).margin(1e-12));
+}
+
+TEST_CASE("the I/O map refuses bad entries and names the key", "[io_map]") {
+  auto j = base_map();
+  CHECK_NOTHROW(IoMap::from_json(j, "m"));
+  j["digital_outputs"]["Q_ROD_EXTEND"]["table"] = "discrete_input";
+  CHECK_THROWS_WITH(IoMap::from_json(j, "m"), Catch::Contains("digital_outputs.Q_ROD_EXTEND.table"));
+  j = base_map();
+  j["digital_outputs"]["Q_ROD_RETRACT"]["address"] = 0;  // Q_ROD_EXTEND's coil
+  CHECK_THROWS_WITH(IoMap::from_json(j, "m"), Catch::Contains("already used"));
+  j = base_map();
+  j["axes"]["vertical"]["command"]["address"] = 10;  // overlaps horizontal's 36-register block
+  CHECK_THROWS_WITH(IoMap::from_json(j, "m"), Catch::Contains("axes."));
+  j = base_map();
+  j["digital_inputs"].erase("I_START");
+  const auto m = IoMap::from_json(j, "m");
+  CHECK_THROWS_WITH(m.check_covers(hal::SymbolTable::load(kConfig + "/symbols.json"), "m"), Catch::Contains("I_START"));
+  CHECK(command_block_registers(Format::float64) == 36);
+  CHECK(status_block_registers(Format::float32) == 6);
+}
+
+TEST_CASE("S7-200 SMART example map parses and covers the symbol table", "[io_map]") {
+  const auto m = IoMap::load(kConfig + "/io_map_s7_200_smart.json");
+  CHECK_NOTHROW(m.check_covers(hal::SymbolTable::load(kConfig + "/symbols.json"), "s7"));
+  CHECK(m.axes.at("horizontal").format == Format::float32);
+}
+
+TEST_CASE("a dead peer never hangs: error after the watchdog, fault reset needed after it returns", "[backend]") {
+  const int port = free_port();
+  const auto symbols = hal::SymbolTable::load(kConfig + "/symbols.json");
+  ModbusBackend b(symbols, IoMap::load(kConfig + "/io_map.json"), Endpoint{"127.0.0.1", port});
+  REQUIRE(b.init().state == hal::State::inactive);
+  // Nobody listens: activation is refused as a connection error, not a config error.
+  CHECK(b.activate().error == hal::ErrorKind::connection);
+  b.deactivate();
+
+  auto srv = std::make_unique<ServerThread>(server_options(port, false));
+  REQUIRE(eventually([&] { b.deactivate(); return b.activate().ok(); }));
+  b.read({}, {});
+  CHECK(b.status().ok());
+  CHECK(b.digital_input("I_ESTOP_OK")->value());    // the NC loop is healthy
+  CHECK_FALSE(b.digital_input("I_H_END")->value());  // arm at home, far from the end limit
+
+  srv.reset();  // the server dies
+  REQUIRE(eventually([&] { b.read({}, {}); return !b.status().ok(); }));
+  CHECK(b.status().state == hal::State::error);
+  CHECK((b.status().error == hal::ErrorKind::connection || b.status().error == hal::ErrorKind::timeout));
+
+  srv = std::make_unique<ServerThread>(server_options(port, false));
+  REQUIRE(eventually([&] { b.read({}, {}); return b.connected(); }));
+  for (int i = 0; i < 20; ++i) b.read({}, {});
+  CHECK(b.status().state == hal::State::error);  // stays stopped until the fault reset
+  b.deactivate();
+  CHECK(b.activate().ok());
+}
+
+TEST_CASE("plant-server answers hostile requests with exceptions and keeps serving", "[server]") {
+  const int port = free_port();
+  ServerThread srv(server_options(port, true));
+  modbus_t* c = modbus_new_tcp("127.0.0.1", port);
+  REQUIRE(c);
+  REQUIRE(eventually([&] { return modbus_connect(c) == 0; }));
+  std::uint16_t v = 1;
+  // Axis status lives in input registers; holding 109..: nothing writable there.
+  CHECK(modbus_write_registers(c, 109, 1, &v) == -1);
+  CHECK(errno == EMBXILADD);
+  std::uint8_t on = 1;
+  CHECK(modbus_write_bits(c, 6, 1, &on) == -1);  // coil 6: no output there
+  CHECK(errno == EMBXILADD);
+  std::uint16_t big[10];
+  CHECK(modbus_read_input_registers(c, 65530, 10, big) == -1);  // out of the mapping
+  // A raw frame with an unknown function code: an exception, not a crash.
+  const std::uint8_t raw[] = {0x01, 0x5A, 0x00};
+  CHECK(modbus_send_raw_request(c, raw, sizeof raw) > 0);
+  std::uint8_t rsp[MODBUS_TCP_MAX_ADU_LENGTH];
+  CHECK(modbus_receive_confirmation(c, rsp) > 0);
+  CHECK((rsp[7] & 0x80) != 0);
+  // Still serving: discrete input 12 is I_ESTOP_OK = 1.
+  std::uint8_t di[14];
+  CHECK(modbus_read_input_bits(c, 0, 14, di) == 14);
+  CHECK(di[12] == 1);
+  // The step request advances the plant exactly one period and is acknowledged.
+  std::uint16_t step = 1, ack = 0;
+  CHECK(modbus_write_registers(c, 108, 1, &step) == 1);
+  CHECK(modbus_read_input_registers(c, 40, 1, &ack) == 1);
+  CHECK(ack == 1);
+  CHECK(srv.server.steps() == 1);
+  modbus_close(c);
+  modbus_free(c);
+}

@@ -1,0 +1,344 @@
+#include "plant_server.hpp"
+
+#include <sys/select.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <vector>
+
+#include <modbus/modbus.h>
+
+#include "hal/sim/backdoor.hpp"
+#include "commands.hpp"
+#include "scoring.hpp"
+
+namespace rowfeed::tools {
+
+using namespace hal::modbus_tcp;
+
+namespace {
+constexpr int kForceEnable = 1000, kForceValue = 1100, kScoreRegs = 1000;
+}
+
+struct PlantServer::Impl {
+  PlantServerOptions opt;
+  IoMap map;
+  std::unique_ptr<SimRig> rig;
+  std::unique_ptr<hal::sim::SimBackdoor> door;
+  std::unique_ptr<Scoring> scoring;
+  modbus_t* ctx = nullptr;
+  modbus_mapping_t* mb = nullptr;
+  int listen_fd = -1;
+  int bound_port = 0;
+  std::vector<int> clients;
+  std::vector<char> coil_writable, holding_writable;
+  std::map<std::string, std::uint16_t> axis_ack;
+  std::vector<std::string> din_names;
+  std::vector<char> forced;
+  std::uint16_t step_ack = 0;
+  hal::Duration t{0}, period{1000000};
+  std::uint64_t steps = 0;
+
+  ~Impl() {
+    for (int fd : clients) ::close(fd);
+    if (listen_fd >= 0) ::close(listen_fd);
+    if (mb) modbus_mapping_free(mb);
+    if (ctx) modbus_free(ctx);
+  }
+
+  std::uint16_t* regs(Table tb) { return tb == Table::input_register ? mb->tab_input_registers : mb->tab_registers; }
+  std::uint8_t* bits(Table tb) { return tb == Table::discrete_input ? mb->tab_input_bits : mb->tab_bits; }
+
+  void publish() {
+    auto& sim = *rig->backend;
+    const bool little = map.word_order_little;
+    for (const auto& [name, p] : map.digital_inputs)
+      bits(p.table)[p.address] = sim.digital_input(name)->value() ? 1 : 0;
+    for (const auto& [name, a] : map.analog_inputs)
+      encode(to_raw(a, sim.analog_input(name)->value()), a.format, little, regs(a.point.table) + a.point.address);
+    for (const auto& [name, b] : map.axes) {
+      const hal::AxisStatus s = sim.pulse_axis(name)->status();
+      std::uint16_t* r = regs(b.status.table) + b.status.address;
+      r[0] = static_cast<std::uint16_t>((s.busy ? 1 : 0) | (s.done ? 2 : 0) | (s.error ? 4 : 0) | (s.homed ? 8 : 0) |
+                                        (static_cast<unsigned>(s.code) << 8));
+      r[1] = axis_ack[name];
+      const int n = registers_of(b.format);
+      encode(s.commanded_position_mm, b.format, little, r + 2);
+      encode(s.commanded_speed_mm_s, b.format, little, r + 2 + n);
+    }
+    if (map.lockstep_ack) regs(map.lockstep_ack->table)[map.lockstep_ack->address] = step_ack;
+    const plant::Score sc = scoring->score();
+    const int v[] = {sc.cells, sc.seedlings, sc.not_picked, sc.broken, sc.missed_cup, sc.success, scoring->rows_decided()};
+    for (int i = 0; i < 7; ++i) mb->tab_input_registers[kScoreRegs + i] = static_cast<std::uint16_t>(v[i]);
+    mb->tab_input_registers[kScoreRegs + 10] = static_cast<std::uint16_t>(steps >> 16);
+    mb->tab_input_registers[kScoreRegs + 11] = static_cast<std::uint16_t>(steps);
+  }
+
+  void step() {
+    rig->backend->write(t, period);
+    t += period;
+    rig->backend->read(t, period);
+    ++steps;
+    publish();
+  }
+
+  // Whatever a client may have written: outputs, axis commands, forces, the step request.
+  void after_write() {
+    auto& sim = *rig->backend;
+    const bool little = map.word_order_little;
+    for (const auto& [name, p] : map.digital_outputs) sim.digital_output(name)->set(mb->tab_bits[p.address] != 0);
+    for (const auto& [name, a] : map.analog_outputs)
+      sim.analog_output(name)->set(to_engineering(a, decode(mb->tab_registers + a.point.address, a.format, little)));
+    for (const auto& [name, b] : map.axes) {
+      const std::uint16_t* r = mb->tab_registers + b.command.address;
+      if (r[0] == axis_ack[name]) continue;
+      axis_ack[name] = r[0];
+      hal::PulseAxis& ax = *sim.pulse_axis(name);
+      const int n = registers_of(b.format);
+      const int count = std::min<int>(r[1], kMaxAxisCommands);
+      for (int k = 0; k < count; ++k) {
+        const std::uint16_t* slot = r + 2 + k * (1 + 4 * n);
+        double p[4];
+        for (int i = 0; i < 4; ++i) p[i] = decode(slot + 1 + i * n, b.format, little);
+        switch (static_cast<AxisOp>(slot[0])) {
+          case AxisOp::absolute: ax.move_absolute(p[0], p[1], p[2]); break;
+          case AxisOp::relative: ax.move_relative(p[0], p[1], p[2]); break;
+          case AxisOp::velocity: ax.move_velocity(p[0], p[1]); break;
+          case AxisOp::stop: ax.stop(p[0]); break;
+          case AxisOp::home: ax.home(p[0], p[1], p[2], p[3]); break;
+          case AxisOp::set_position: ax.set_position(p[0]); break;
+          case AxisOp::reset: ax.reset_error(); break;
+          case AxisOp::none: break;
+        }
+      }
+    }
+    for (std::size_t i = 0; i < din_names.size(); ++i) {
+      const int at = map.digital_inputs.find(din_names[i])->second.address;
+      const bool en = mb->tab_bits[kForceEnable + at] != 0;
+      if (en) door->hold_input(din_names[i], mb->tab_bits[kForceValue + at] != 0);
+      else if (forced[i]) door->release(din_names[i]);
+      forced[i] = en;
+    }
+    if (opt.lockstep && map.lockstep_step) {
+      const std::uint16_t req = mb->tab_registers[map.lockstep_step->address];
+      if (req != step_ack) {
+        step_ack = req;
+        step();
+      }
+    }
+  }
+
+  bool writable(const std::vector<char>& w, int addr, int n) const {
+    if (n < 1 || addr + n > static_cast<int>(w.size())) return true;  // modbus_reply answers out of range
+    for (int i = addr; i < addr + n; ++i)
+      if (!w[static_cast<std::size_t>(i)]) return false;
+    return true;
+  }
+
+  void handle(const std::uint8_t* q, int len) {
+    const int h = modbus_get_header_length(ctx);
+    if (len < h + 1) return;
+    const int fc = q[h];
+    auto u16 = [&](int at) { return len >= at + 2 ? (q[at] << 8) | q[at + 1] : -1; };
+    bool is_write = false, ok = true;
+    switch (fc) {
+      case MODBUS_FC_WRITE_SINGLE_COIL: is_write = true; ok = writable(coil_writable, u16(h + 1), 1); break;
+      case MODBUS_FC_WRITE_MULTIPLE_COILS: is_write = true; ok = writable(coil_writable, u16(h + 1), u16(h + 3)); break;
+      case MODBUS_FC_WRITE_SINGLE_REGISTER:
+      case MODBUS_FC_MASK_WRITE_REGISTER: is_write = true; ok = writable(holding_writable, u16(h + 1), 1); break;
+      case MODBUS_FC_WRITE_MULTIPLE_REGISTERS: is_write = true; ok = writable(holding_writable, u16(h + 1), u16(h + 3)); break;
+      case MODBUS_FC_WRITE_AND_READ_REGISTERS: is_write = true; ok = writable(holding_writable, u16(h + 5), u16(h + 7)); break;
+      default: break;
+    }
+    if (!ok) {
+      modbus_reply_exception(ctx, q, MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS);
+      return;
+    }
+    modbus_reply(ctx, q, len, mb);
+    if (is_write) after_write();
+  }
+};
+
+PlantServer::PlantServer(const PlantServerOptions& o) : impl_(std::make_unique<Impl>()) {
+  auto& I = *impl_;
+  I.opt = o;
+  I.period = std::chrono::microseconds(o.period_us);
+  const std::string map_path = o.io_map.empty() ? config_file(o.common, "io_map.json") : o.io_map;
+  I.map = IoMap::load(map_path);
+  const Endpoint ep = Endpoint::parse(o.listen);
+  const bool loopback = ep.host.rfind("127.", 0) == 0 || ep.host == "localhost";
+  if (!loopback && !o.allow_remote)
+    throw hal::ConfigError("--listen " + o.listen + ": not a loopback address (add --allow-remote to expose the plant)");
+  I.rig = std::make_unique<SimRig>(o.common, o.rig);
+  I.map.check_covers(I.rig->symbols, map_path);
+  for (const auto& [name, b] : I.map.axes)
+    if (!I.rig->backend->pulse_axis(name)) throw hal::ConfigError(map_path + ": axes." + name + ": the plant has no such axis");
+  I.door = std::make_unique<hal::sim::SimBackdoor>(*I.rig->backend);
+  I.scoring = std::make_unique<Scoring>(o.common, o.rig.seed, *I.rig->backend);
+
+  int n_coils = kForceValue + 100, n_di = 1, n_hr = 1, n_ir = kScoreRegs + 12;
+  auto grow = [](int& n, int last) { n = std::max(n, last + 1); };
+  for (const auto& [name, p] : I.map.digital_inputs) {
+    grow(p.table == Table::coil ? n_coils : n_di, p.address);
+    if (p.table == Table::discrete_input && p.address < 100) I.din_names.push_back(name);
+  }
+  for (const auto& [name, p] : I.map.digital_outputs) grow(n_coils, p.address);
+  for (const auto& [name, a] : I.map.analog_inputs)
+    grow(a.point.table == Table::input_register ? n_ir : n_hr, a.point.address + registers_of(a.format) - 1);
+  for (const auto& [name, a] : I.map.analog_outputs) grow(n_hr, a.point.address + registers_of(a.format) - 1);
+  for (const auto& [name, b] : I.map.axes) {
+    grow(n_hr, b.command.address + command_block_registers(b.format) - 1);
+    grow(b.status.table == Table::input_register ? n_ir : n_hr, b.status.address + status_block_registers(b.format) - 1);
+  }
+  if (I.map.lockstep_step) grow(n_hr, I.map.lockstep_step->address);
+  if (I.map.lockstep_ack) grow(I.map.lockstep_ack->table == Table::input_register ? n_ir : n_hr, I.map.lockstep_ack->address);
+  I.forced.assign(I.din_names.size(), 0);
+  I.mb = modbus_mapping_new(n_coils, n_di, n_hr, n_ir);
+  if (!I.mb) throw std::runtime_error("plant-server: cannot allocate the Modbus mapping");
+  I.coil_writable.assign(static_cast<std::size_t>(n_coils), 0);
+  I.holding_writable.assign(static_cast<std::size_t>(n_hr), 0);
+  for (const auto& [name, p] : I.map.digital_outputs) I.coil_writable[static_cast<std::size_t>(p.address)] = 1;
+  for (const auto& name : I.din_names) {
+    const auto at = static_cast<std::size_t>(I.map.digital_inputs.find(name)->second.address);
+    I.coil_writable[kForceEnable + at] = I.coil_writable[kForceValue + at] = 1;
+  }
+  auto open_regs = [&](int addr, int n) {
+    for (int i = 0; i < n; ++i) I.holding_writable[static_cast<std::size_t>(addr + i)] = 1;
+  };
+  for (const auto& [name, a] : I.map.analog_outputs) open_regs(a.point.address, registers_of(a.format));
+  for (const auto& [name, b] : I.map.axes) open_regs(b.command.address, command_block_registers(b.format));
+  if (I.map.lockstep_step) open_regs(I.map.lockstep_step->address, 1);
+  for (const auto& [name, b] : I.map.axes) I.axis_ack[name] = 0;
+
+  I.ctx = modbus_new_tcp(ep.host == "localhost" ? "127.0.0.1" : ep.host.c_str(), ep.port);
+  if (!I.ctx) throw std::runtime_error("plant-server: modbus_new_tcp failed");
+  modbus_set_indication_timeout(I.ctx, 0, 200000);
+  modbus_set_byte_timeout(I.ctx, 0, 100000);
+  modbus_set_response_timeout(I.ctx, 0, 200000);
+  I.listen_fd = modbus_tcp_listen(I.ctx, o.max_clients);
+  if (I.listen_fd < 0)
+    throw std::runtime_error("plant-server: cannot listen on " + o.listen + ": " + modbus_strerror(errno));
+  I.bound_port = ep.port;
+
+  I.rig->backend->read(I.t, I.period);
+  I.publish();
+}
+
+PlantServer::~PlantServer() = default;
+int PlantServer::port() const { return impl_->bound_port; }
+std::uint64_t PlantServer::steps() const { return impl_->steps; }
+nlohmann::json PlantServer::score_json() const { return impl_->scoring->to_json(); }
+
+void PlantServer::serve(const std::atomic<bool>& stop) {
+  auto& I = *impl_;
+  using SC = std::chrono::steady_clock;
+  auto next = SC::now() + I.period;
+  std::vector<std::uint8_t> query(MODBUS_TCP_MAX_ADU_LENGTH);
+  while (!stop.load()) {
+    fd_set rd;
+    FD_ZERO(&rd);
+    FD_SET(I.listen_fd, &rd);
+    int maxfd = I.listen_fd;
+    for (int fd : I.clients) {
+      FD_SET(fd, &rd);
+      maxfd = std::max(maxfd, fd);
+    }
+    auto wait = std::chrono::microseconds(10000);
+    if (!I.opt.lockstep)
+      wait = std::clamp(std::chrono::duration_cast<std::chrono::microseconds>(next - SC::now()),
+                        std::chrono::microseconds(0), wait);
+    timeval tv{0, static_cast<suseconds_t>(wait.count())};
+    const int n = ::select(maxfd + 1, &rd, nullptr, nullptr, &tv);
+    if (!I.opt.lockstep) {
+      const auto now = SC::now();
+      if (now - next > 100 * I.period) next = now;  // far behind (suspended): resync, do not race
+      while (SC::now() >= next) {
+        I.step();
+        next += I.period;
+      }
+    }
+    if (n <= 0) continue;
+    if (FD_ISSET(I.listen_fd, &rd)) {
+      const int fd = ::accept(I.listen_fd, nullptr, nullptr);
+      if (fd >= 0) {
+        if (static_cast<int>(I.clients.size()) >= I.opt.max_clients) ::close(fd);
+        else I.clients.push_back(fd);
+      }
+    }
+    for (std::size_t k = 0; k < I.clients.size();) {
+      const int fd = I.clients[k];
+      if (!FD_ISSET(fd, &rd)) {
+        ++k;
+        continue;
+      }
+      modbus_set_socket(I.ctx, fd);
+      const int rc = modbus_receive(I.ctx, query.data());
+      if (rc > 0) {
+        I.handle(query.data(), rc);
+        ++k;
+      } else if (rc == 0) {
+        ++k;
+      } else {
+        ::close(fd);
+        I.clients.erase(I.clients.begin() + static_cast<std::ptrdiff_t>(k));
+      }
+    }
+  }
+}
+
+namespace {
+std::atomic<bool>& stop_flag() {
+  static std::atomic<bool> flag{false};  // the one thing a signal handler may touch
+  return flag;
+}
+extern "C" void on_signal(int) { stop_flag().store(true); }
+}  // namespace
+
+void register_plant_server(CLI::App& app) {
+  auto o = std::make_shared<PlantServerOptions>();
+  auto score_out = std::make_shared<std::string>();
+  auto* cmd = app.add_subcommand("plant-server", "the simulated machine behind a Modbus TCP server");
+  add_common_options(*cmd, o->common);
+  cmd->add_option("--listen", o->listen, "HOST:PORT to listen on (loopback unless --allow-remote)")->capture_default_str();
+  cmd->add_flag("--allow-remote", o->allow_remote, "allow a non-loopback --listen address");
+  cmd->add_option("--io-map", o->io_map, "I/O map JSON (default: config/io_map.json)");
+  cmd->add_option("--tray", o->rig.tray_cells, "tray type: 72, 105 or 128")
+      ->check(CLI::IsMember({72, 105, 128}))
+      ->capture_default_str();
+  cmd->add_option("--trays", o->rig.trays, "trays in the magazine")->capture_default_str();
+  cmd->add_option("--seed", o->rig.seed, "seed of the run's one random generator")->capture_default_str();
+  cmd->add_option("--fault", o->rig.faults, "inject a plant fault NAME:KIND[@SECONDS] (repeatable)");
+  cmd->add_flag("--lockstep", o->lockstep, "advance one period per step request (deterministic)");
+  cmd->add_option("--period-us", o->period_us, "scan period the plant advances by, us")
+      ->check(CLI::Range(100, 1000000))
+      ->capture_default_str();
+  cmd->add_option("--max-clients", o->max_clients, "connections served at once")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  cmd->add_option("--score-out", *score_out, "write the seedling score JSON here on exit");
+  cmd->callback([o, score_out] {
+    apply_log_level(o->common.log_level);
+    std::signal(SIGPIPE, SIG_IGN);
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    PlantServer server(*o);
+    std::printf("plant-server listening on %s%s\n", o->listen.c_str(), o->lockstep ? " (lockstep)" : "");
+    std::fflush(stdout);
+    server.serve(stop_flag());
+    const auto j = server.score_json();
+    if (!score_out->empty()) {
+      std::ofstream f(*score_out);
+      f << j.dump(1) << "\n";
+    }
+    std::printf("plant-server: %llu steps; score %s\n", static_cast<unsigned long long>(server.steps()),
+                j["score"].dump().c_str());
+  });
+}
+
+}  // namespace rowfeed::tools
