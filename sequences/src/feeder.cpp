@@ -1,11 +1,11 @@
 #include "sequences/feeder.hpp"
 
-#include "sequences/actions.hpp"
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
 
-#include <spdlog/spdlog.h>
+#include "sequences/actions.hpp"
 
 namespace rowfeed::sequences {
 
@@ -22,21 +22,26 @@ void log_info(const std::string& what) {
 }
 // An axis whose pulses say "arrived" must see its switch within this time.
 constexpr Duration kDisagreeDelay = 30ms;
+constexpr const char* kVLost =
+    "vertical axis raised by its pulses but I_V_HOME is open: lost steps or switch fault";
 }  // namespace
 
 const char* to_string(Mode m) {
   switch (m) {
-    case Mode::automatic: return "auto";
-    case Mode::single_cycle: return "single";
-    case Mode::step: return "step";
-    case Mode::manual: return "manual";
+    case Mode::automatic:
+      return "auto";
+    case Mode::single_cycle:
+      return "single";
+    case Mode::step:
+      return "step";
+    case Mode::manual:
+      return "manual";
   }
   return "?";
 }
 
-FeederProgram::FeederProgram(Recipe recipe, firmware::ProcessImage& image,
-                             firmware::IoBinding& io, firmware::AlarmList& alarms,
-                             int trays_to_run)
+FeederProgram::FeederProgram(Recipe recipe, firmware::ProcessImage& image, firmware::IoBinding& io,
+                             firmware::AlarmList& alarms, int trays_to_run)
     : recipe_(std::move(recipe)),
       image_(image),
       io_(io),
@@ -96,6 +101,15 @@ void FeederProgram::raise(const std::string& name, const std::string& text) {
   alarms_.raise(name, text, now_);
 }
 
+void FeederProgram::supervise(firmware::TON& timer, hal::PulseAxis& axis, bool switch_disagrees,
+                              const char* alarm, const char* text) {
+  // The axis has finished the move it was given (status fresh since the command) and its
+  // switch says otherwise, for longer than a contact bounce: the pulses lie.
+  const auto s = axis.status();
+  if (timer(now_ > issued_ && s.done && !s.busy && switch_disagrees, kDisagreeDelay, now_))
+    raise(alarm, text);
+}
+
 void FeederProgram::build() {
   // An axis status is fresh only from the scan after the command went out (it is written
   // at the end of the scan that issued it and read back at the start of the next).
@@ -113,120 +127,116 @@ void FeederProgram::build() {
   chain_.set_initial(idle_step_);
   const auto homing = homing_.build(chain_);
   ready_step_ = chain_.add_step("READY");
-  const int check = chain_.add_step("CHECK_TRAY", {}, hal::from_seconds(recipe_.tray_change_supervision_s),
-                                    "TRAY_MISSING", "no tray under the arm (I_TRAY_PRESENT / I_TRAY_INDEXED)");
+  const int check =
+      chain_.add_step("CHECK_TRAY", {}, hal::from_seconds(recipe_.tray_change_supervision_s), "TRAY_MISSING",
+                      "no tray under the arm (I_TRAY_PRESENT / I_TRAY_INDEXED)");
   const int to_row = chain_.add_step(
       "TO_ROW",
-      act([this] {
-        issued_ = now_;
-        // The cycle timer: each row has a slot one period after the last; a row that cannot
-        // start in its slot starts at once and counts as late.
-        const Duration period = hal::from_seconds(recipe_.cycle_period_s());
-        Duration late{};
-        if (!have_slot_) {
-          slot_ = now_;
-          have_slot_ = true;
-        } else {
-          const Duration due = slot_ + period;
-          late = now_ > due ? now_ - due : Duration::zero();
-          slot_ = std::max(due, now_);
-          if (late > 2ms) ++counters_.late_cycles;
-        }
-        current_ = CycleRecord{counters_.trays, row_, now_, {}, late, std::move(between_rows_)};
-        between_rows_.clear();
-        horizontal_.move_absolute(recipe_.first_row_x_mm + row_ * recipe_.row_pitch_mm,
-                                  h_motion_.speed_mm_s, h_motion_.accel_mm_s2);
-      },
-      [this] {
-        // Plausibility: at a tray row by its pulses, the home switch must have let go.
-        const auto h = horizontal_.status();
-        if (h_disagree_(now_ > issued_ && h.done && !h.busy && h_home_.get(), kDisagreeDelay, now_))
-          raise("H_LOST_STEPS",
-                "horizontal axis at the tray row by its pulses but I_H_HOME is still closed: the carriage did not move");
-        const auto s = spread_.status();
-        if (spread_disagree_(now_ > issued_ && s.done && !s.busy && !gathered_.get(), kDisagreeDelay, now_))
-          raise("SPREAD_LOST_STEPS",
+      act(
+          [this] {
+            issued_ = now_;
+            // The cycle timer: each row has a slot one period after the last; a row that cannot
+            // start in its slot starts at once and counts as late.
+            const Duration period = hal::from_seconds(recipe_.cycle_period_s());
+            Duration late{};
+            if (!have_slot_) {
+              slot_ = now_;
+              have_slot_ = true;
+            } else {
+              const Duration due = slot_ + period;
+              late = now_ > due ? now_ - due : Duration::zero();
+              slot_ = std::max(due, now_);
+              if (late > 2ms) ++counters_.late_cycles;
+            }
+            current_ = CycleRecord{counters_.trays, row_, now_, {}, late, std::move(between_rows_)};
+            between_rows_.clear();
+            horizontal_.move_absolute(recipe_.first_row_x_mm + row_ * recipe_.row_pitch_mm,
+                                      h_motion_.speed_mm_s, h_motion_.accel_mm_s2);
+          },
+          [this] {
+            // Plausibility: at a tray row by its pulses, the home switch must have let go.
+            supervise(h_disagree_, horizontal_, h_home_.get(), "H_LOST_STEPS",
+                      "horizontal axis at the tray row by its pulses but I_H_HOME is still closed: the "
+                      "carriage did not move");
+            supervise(
+                spread_disagree_, spread_, !gathered_.get(), "SPREAD_LOST_STEPS",
                 "claws gathered by their pulses but I_SPREAD_GATHERED is open: lost steps or switch fault");
-      }),
+          }),
       move_sv, "H_MOVE_TIMEOUT", "horizontal axis did not reach the tray row / claws did not gather");
-  const int lower = chain_.add_step(
-      "LOWER",
-      act([this] {
-        issued_ = now_;
-        vertical_.move_absolute(recipe_.pick_position_mm(), v_motion_.speed_mm_s,
-                                v_motion_.accel_mm_s2);
-      }),
-      move_sv, "V_MOVE_TIMEOUT", "vertical axis did not reach position C");
-  const int grip = chain_.add_step(
-      "GRIP", act([this] {
-        issued_ = now_; rod_extend_.set(true); }, {}, [this] { rod_extend_.set(false); }),
-      rod_sv, "ROD_EXTEND_TIMEOUT", "push rod did not reach its grip stroke");
+  const int lower = chain_.add_step("LOWER", act([this] {
+                                      issued_ = now_;
+                                      vertical_.move_absolute(recipe_.pick_position_mm(),
+                                                              v_motion_.speed_mm_s, v_motion_.accel_mm_s2);
+                                    }),
+                                    move_sv, "V_MOVE_TIMEOUT", "vertical axis did not reach position C");
+  const int grip = chain_.add_step("GRIP",
+                                   act(
+                                       [this] {
+                                         issued_ = now_;
+                                         rod_extend_.set(true);
+                                       },
+                                       {}, [this] { rod_extend_.set(false); }),
+                                   rod_sv, "ROD_EXTEND_TIMEOUT", "push rod did not reach its grip stroke");
   const int hold = chain_.add_step("HOLD");
   const int rise = chain_.add_step(
       "RISE",
-      act([this] {
-        issued_ = now_; vertical_.move_absolute(0.0, v_motion_.speed_mm_s, v_motion_.accel_mm_s2); },
-                  [this] {
-                    const auto s = vertical_.status();
-                    if (v_disagree_(s.done && !s.busy && !v_home_.get(), kDisagreeDelay, now_))
-                      raise("V_LOST_STEPS",
-                            "vertical axis raised by its pulses but I_V_HOME is open: lost steps or switch fault");
-                  }),
+      act(
+          [this] {
+            issued_ = now_;
+            vertical_.move_absolute(0.0, v_motion_.speed_mm_s, v_motion_.accel_mm_s2);
+          },
+          [this] { supervise(v_disagree_, vertical_, !v_home_.get(), "V_LOST_STEPS", kVLost); }),
       move_sv, "V_MOVE_TIMEOUT", "vertical axis did not rise to B");
   const int back = chain_.add_step(
       "RETURN",
-      act([this] {
-        issued_ = now_;
-                    horizontal_.move_absolute(0.0, h_motion_.speed_mm_s, h_motion_.accel_mm_s2);
-                    // The arm has left the tray with its last row: change trays while it drops.
-                    const bool last_row = row_ + 1 >= recipe_.rows;
-                    const bool more = trays_to_run_ == 0 || counters_.trays + 1 < trays_to_run_;
-                    if (last_row && more) {
-                      changing_tray_ = true;
-                      tray_left_ = false;
-                      tray_advance_.set(true);
-                    }
-                    spread_.move_absolute((recipe_.claws - 1) * (recipe_.cup_pitch_mm - recipe_.tray_pitch_mm),
-                                          s_motion_.speed_mm_s, s_motion_.accel_mm_s2);
-                  },
-                  [this] {
-                    const auto h = horizontal_.status();
-                    if (h_disagree_(h.done && !h.busy && !h_home_.get(), kDisagreeDelay, now_))
-                      raise("H_LOST_STEPS",
-                            "horizontal axis at A by its pulses but I_H_HOME is open: lost steps or switch fault");
-                    const auto s = spread_.status();
-                    if (spread_disagree_(s.done && !s.busy && !spread_open_.get(), kDisagreeDelay, now_))
-                      raise("SPREAD_LOST_STEPS",
-                            "claws spread by their pulses but I_SPREAD_OPEN is open: lost steps or switch fault");
-                  }),
+      act(
+          [this] {
+            issued_ = now_;
+            horizontal_.move_absolute(0.0, h_motion_.speed_mm_s, h_motion_.accel_mm_s2);
+            // The arm has left the tray with its last row: change trays while it drops.
+            const bool last_row = row_ + 1 >= recipe_.rows;
+            const bool more = trays_to_run_ == 0 || counters_.trays + 1 < trays_to_run_;
+            if (last_row && more) {
+              changing_tray_ = true;
+              tray_left_ = false;
+              tray_advance_.set(true);
+            }
+            spread_.move_absolute((recipe_.claws - 1) * (recipe_.cup_pitch_mm - recipe_.tray_pitch_mm),
+                                  s_motion_.speed_mm_s, s_motion_.accel_mm_s2);
+          },
+          [this] {
+            supervise(h_disagree_, horizontal_, !h_home_.get(), "H_LOST_STEPS",
+                      "horizontal axis at A by its pulses but I_H_HOME is open: lost steps or switch fault");
+            supervise(spread_disagree_, spread_, !spread_open_.get(), "SPREAD_LOST_STEPS",
+                      "claws spread by their pulses but I_SPREAD_OPEN is open: lost steps or switch fault");
+          }),
       move_sv, "H_MOVE_TIMEOUT", "arm did not return to A with the claws spread");
   const int lower_drop = chain_.add_step(
-      "LOWER_DROP",
-      act([this] {
+      "LOWER_DROP", act([this] {
         issued_ = now_;
         vertical_.move_absolute(recipe_.drop_height_mm, v_motion_.speed_mm_s, v_motion_.accel_mm_s2);
       }),
       move_sv, "V_MOVE_TIMEOUT", "vertical axis did not reach the drop position");
-  const int release = chain_.add_step(
-      "RELEASE",
-      act([this] {
-        issued_ = now_; rod_retract_.set(true); }, {}, [this] { rod_retract_.set(false); }),
-      rod_sv, "ROD_RETRACT_TIMEOUT", "push rod did not retract (I_ROD_RETRACTED)");
+  const int release =
+      chain_.add_step("RELEASE",
+                      act(
+                          [this] {
+                            issued_ = now_;
+                            rod_retract_.set(true);
+                          },
+                          {}, [this] { rod_retract_.set(false); }),
+                      rod_sv, "ROD_RETRACT_TIMEOUT", "push rod did not retract (I_ROD_RETRACTED)");
   const int drop_dwell = chain_.add_step("DROP_DWELL");
   const int gather = chain_.add_step(
       "GATHER",
-      act([this] {
+      act(
+          [this] {
             issued_ = now_;
             // The claws gather while the arm rises and travels to the next row; LOWER waits for them.
             spread_.move_absolute(0.0, s_motion_.speed_mm_s, s_motion_.accel_mm_s2);
             vertical_.move_absolute(0.0, v_motion_.speed_mm_s, v_motion_.accel_mm_s2);
           },
-          [this] {
-            const auto v = vertical_.status();
-            if (v_disagree_(v.done && !v.busy && !v_home_.get(), kDisagreeDelay, now_))
-              raise("V_LOST_STEPS",
-                    "vertical axis raised by its pulses but I_V_HOME is open: lost steps or switch fault");
-          }),
+          [this] { supervise(v_disagree_, vertical_, !v_home_.get(), "V_LOST_STEPS", kVLost); }),
       move_sv, "V_MOVE_TIMEOUT", "arm did not rise after the drop");
   const int row_done = chain_.add_step("ROW_DONE", act([this] {
                                          ++counters_.rows;
@@ -244,8 +254,7 @@ void FeederProgram::build() {
   wait_step_ = chain_.add_step("WAIT_CYCLE");
 
   // IDLE -> homing -> READY
-  chain_.add_transition(idle_step_, homing.first,
-                        {{"start", [this] { return running_; }}});
+  chain_.add_transition(idle_step_, homing.first, {{"start", [this] { return running_; }}});
   chain_.add_transition(homing.last, ready_step_, {{"homed", [this] { return homing_.homed(); }}});
   chain_.add_transition(ready_step_, check,
                         {{"running", [this] { return running_ && !finished_; }},
@@ -261,14 +270,14 @@ void FeederProgram::build() {
                          {"spread done", done(spread_)},
                          {"I_SPREAD_GATHERED", [this] { return gathered_.get(); }}});
   chain_.add_transition(lower, grip, {{"vertical done", done(vertical_)}});
-  chain_.add_transition(
-      grip, hold,
-      {{"AI_ROD_MM >= stroke", [this] {
-          return rod_mm_.get() >= recipe_.rod_stroke_mm() - recipe_.rod_coast_mm || rod_extended_.get();
-        }}});
-  chain_.add_transition(hold, rise, {{"grip dwell", [this] {
-                                        return chain_.elapsed() >= hal::from_seconds(recipe_.grip_dwell_s);
+  chain_.add_transition(grip, hold, {{"AI_ROD_MM >= stroke", [this] {
+                                        return rod_mm_.get() >=
+                                                   recipe_.rod_stroke_mm() - recipe_.rod_coast_mm ||
+                                               rod_extended_.get();
                                       }}});
+  chain_.add_transition(
+      hold, rise,
+      {{"grip dwell", [this] { return chain_.elapsed() >= hal::from_seconds(recipe_.grip_dwell_s); }}});
   chain_.add_transition(rise, back,
                         {{"vertical done", done(vertical_)}, {"I_V_HOME", [this] { return v_home_.get(); }}});
   chain_.add_transition(back, lower_drop,
@@ -277,23 +286,24 @@ void FeederProgram::build() {
                          {"I_H_HOME", [this] { return h_home_.get(); }},
                          {"I_SPREAD_OPEN", [this] { return spread_open_.get(); }}});
   chain_.add_transition(lower_drop, release, {{"vertical done", done(vertical_)}});
-  chain_.add_transition(release, drop_dwell,
-                        {{"I_ROD_RETRACTED", [this] { return rod_retracted_.get(); }}});
-  chain_.add_transition(drop_dwell, gather, {{"drop dwell", [this] {
-                                                return chain_.elapsed() >= hal::from_seconds(recipe_.drop_dwell_s);
-                                              }}});
+  chain_.add_transition(release, drop_dwell, {{"I_ROD_RETRACTED", [this] { return rod_retracted_.get(); }}});
+  chain_.add_transition(
+      drop_dwell, gather,
+      {{"drop dwell", [this] { return chain_.elapsed() >= hal::from_seconds(recipe_.drop_dwell_s); }}});
   chain_.add_transition(gather, row_done,
                         {{"vertical done", done(vertical_)}, {"I_V_HOME", [this] { return v_home_.get(); }}});
   // Alternative branches out of ROW_DONE, in priority order.
   chain_.add_transition(row_done, ready_step_, {{"finished", [this] { return finished_; }}});
-  chain_.add_transition(row_done, ready_step_,
-                        {{"stop or single cycle", [this] { return stopping_ || mode_ == Mode::single_cycle; }}});
+  chain_.add_transition(
+      row_done, ready_step_,
+      {{"stop or single cycle", [this] { return stopping_ || mode_ == Mode::single_cycle; }}});
   chain_.add_transition(row_done, wait_step_, {{"next row", [] { return true; }}});
-  chain_.add_transition(wait_step_, ready_step_,
-                        {{"stop or single cycle", [this] { return stopping_ || mode_ == Mode::single_cycle; }}});
-  chain_.add_transition(wait_step_, check, {{"cycle timer", [this] {
-                                               return now_ >= slot_ + hal::from_seconds(recipe_.cycle_period_s());
-                                             }}});
+  chain_.add_transition(
+      wait_step_, ready_step_,
+      {{"stop or single cycle", [this] { return stopping_ || mode_ == Mode::single_cycle; }}});
+  chain_.add_transition(
+      wait_step_, check,
+      {{"cycle timer", [this] { return now_ >= slot_ + hal::from_seconds(recipe_.cycle_period_s()); }}});
 }
 
 void FeederProgram::record_step_time(Duration now) {
@@ -302,8 +312,8 @@ void FeederProgram::record_step_time(Duration now) {
     if (last_step_ >= 0) {
       // Time spent between rows (waiting for the slot or for a tray) belongs to the next row.
       const std::string& name = chain_.steps()[static_cast<std::size_t>(last_step_)].name;
-      auto& into = (name == "WAIT_CYCLE" || name == "CHECK_TRAY" || name == "READY") ? between_rows_
-                                                                                     : current_.step_s;
+      auto& into =
+          (name == "WAIT_CYCLE" || name == "CHECK_TRAY" || name == "READY") ? between_rows_ : current_.step_s;
       into[name] += hal::to_seconds(now - step_entered_);
     }
     last_step_ = active;
@@ -385,8 +395,6 @@ void FeederProgram::update(Duration now, Duration period) {
   lamp_fault_.set(false);
 }
 
-void FeederProgram::on_fault(Duration) {
-  running_ = false;
-}
+void FeederProgram::on_fault(Duration) { running_ = false; }
 
 }  // namespace rowfeed::sequences

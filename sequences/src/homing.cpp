@@ -28,22 +28,23 @@ HomingSteps::Built HomingSteps::build(StepChain& chain) {
   auto retract = image_.bit(plan_.rod_retract_output);
   auto retracted = image_.bit(plan_.rod_retracted_input);
 
-  const int rod = chain.add_step(
-      "HOME_ROD",
-      act([this, enable, retract]() mutable {
-                    homed_ = false;
-                    enable.set(true);
-                    retract.set(true);
-                    records_[0].started = now_;
-                  },
-                  {},
-                  [this, retract]() mutable {
-                    retract.set(false);
-                    records_[0].finished = now_;
-                    records_[0].done = true;
-                  }),
-      plan_.rod_supervision, "ROD_HOME_TIMEOUT",
-      "push rod did not reach its retracted end switch " + plan_.rod_retracted_input);
+  const int rod =
+      chain.add_step("HOME_ROD",
+                     act(
+                         [this, enable, retract]() mutable {
+                           homed_ = false;
+                           enable.set(true);
+                           retract.set(true);
+                           records_[0].started = now_;
+                         },
+                         {},
+                         [this, retract]() mutable {
+                           retract.set(false);
+                           records_[0].finished = now_;
+                           records_[0].done = true;
+                         }),
+                     plan_.rod_supervision, "ROD_HOME_TIMEOUT",
+                     "push rod did not reach its retracted end switch " + plan_.rod_retracted_input);
   int previous = rod;
   std::vector<Term> previous_exit = {{plan_.rod_retracted_input, [retracted] { return retracted.get(); }}};
 
@@ -58,42 +59,36 @@ HomingSteps::Built HomingSteps::build(StepChain& chain) {
     HomingRecord& rec = records_[i + 1];
     auto stopped = [&axis] { return !axis.status().busy; };
 
-    const int fast = chain.add_step(
-        up + "_FAST",
-        act([this, &axis, a, &rec] {
-                      rec.started = now_;
-                      axis.move_velocity(a.direction * a.fast_mm_s, a.accel_mm_s2);
-                    }),
-        a.supervision, alarm, text + " (fast approach)");
-    const int brake = chain.add_step(up + "_BRAKE",
-                                     act([&axis, a] { axis.stop(a.accel_mm_s2); }),
+    const int fast = chain.add_step(up + "_FAST", act([this, &axis, a, &rec] {
+                                      rec.started = now_;
+                                      axis.move_velocity(a.direction * a.fast_mm_s, a.accel_mm_s2);
+                                    }),
+                                    a.supervision, alarm, text + " (fast approach)");
+    const int brake = chain.add_step(up + "_BRAKE", act([&axis, a] { axis.stop(a.accel_mm_s2); }),
                                      a.supervision, alarm, text + " (stopping)");
     const int backoff = chain.add_step(
         up + "_BACKOFF",
-        act([&axis, a] {
-          axis.move_relative(-a.direction * a.backoff_mm, a.fast_mm_s / 2, a.accel_mm_s2);
-        }),
+        act([&axis, a] { axis.move_relative(-a.direction * a.backoff_mm, a.fast_mm_s / 2, a.accel_mm_s2); }),
         a.supervision, alarm, text + " (switch did not open on backing off)");
     const int slow = chain.add_step(
-        up + "_SLOW",
-        act([&axis, a] { axis.move_velocity(a.direction * a.slow_mm_s, a.accel_mm_s2); }),
+        up + "_SLOW", act([&axis, a] { axis.move_velocity(a.direction * a.slow_mm_s, a.accel_mm_s2); }),
         a.supervision, alarm, text + " (slow approach)");
-    const int set = chain.add_step(
-        up + "_SET",
-        act([&axis, a] { axis.stop(a.accel_mm_s2); }, {},
-                    [this, &axis, &rec, a] {
-                      axis.set_position(a.direction < 0 ? a.reference_mm : -a.reference_mm);
-                      rec.finished = now_;
-                      rec.done = true;
-                    }),
-        a.supervision, alarm, text + " (final stop)");
+    const int set =
+        chain.add_step(up + "_SET",
+                       act([&axis, a] { axis.stop(a.accel_mm_s2); }, {},
+                           [this, &axis, &rec, a] {
+                             axis.set_position(a.direction < 0 ? a.reference_mm : -a.reference_mm);
+                             rec.finished = now_;
+                             rec.done = true;
+                           }),
+                       a.supervision, alarm, text + " (final stop)");
 
     chain.add_transition(previous, fast, previous_exit);
     chain.add_transition(fast, brake, {{a.home_switch, [sw] { return sw.get(); }}});
     chain.add_transition(brake, backoff, {{a.axis + " stopped", stopped}});
-    chain.add_transition(backoff, slow,
-                         {{a.axis + " stopped", stopped},
-                          {"not " + a.home_switch, [sw] { return !sw.get(); }}});
+    chain.add_transition(
+        backoff, slow,
+        {{a.axis + " stopped", stopped}, {"not " + a.home_switch, [sw] { return !sw.get(); }}});
     chain.add_transition(slow, set, {{a.home_switch, [sw] { return sw.get(); }}});
     previous = set;
     previous_exit = {{a.axis + " stopped", stopped}};
@@ -104,8 +99,8 @@ HomingSteps::Built HomingSteps::build(StepChain& chain) {
   return {rod, homed};
 }
 
-HomingProgram::HomingProgram(HomingPlan plan, firmware::ProcessImage& image,
-                             firmware::IoBinding& io, firmware::AlarmList& alarms)
+HomingProgram::HomingProgram(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io,
+                             firmware::AlarmList& alarms)
     : io_(io), alarms_(alarms), steps_(std::move(plan), image, io), chain_("homing") {
   chain_.set_initial(steps_.build(chain_).first);
 }

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <nlohmann/json.hpp>
 
 #include "hal/config_error.hpp"
@@ -24,12 +23,10 @@ class Reader {
     seen(key);
     if (!j_.contains(key)) return;
     const auto& v = j_[key];
-    if (!v.is_number())
-      throw ConfigError(where_ + "." + key + ": expected a number");
+    if (!v.is_number()) throw ConfigError(where_ + "." + key + ": expected a number");
     const double x = v.get<double>();
     if (!(x >= lo && x <= hi))
-      throw ConfigError(where_ + "." + key + ": " + fmt(x) + " is outside " + fmt(lo) + " .. " +
-                        fmt(hi));
+      throw ConfigError(where_ + "." + key + ": " + fmt(x) + " is outside " + fmt(lo) + " .. " + fmt(hi));
     out = x;
   }
   void integer(const char* key, int& out, int lo, int hi) {
@@ -134,9 +131,7 @@ Recipe Recipe::from_json(const nlohmann::json& j, const std::string& origin) {
   return r;
 }
 
-Recipe Recipe::load(const std::string& path) {
-  return from_json(hal::load_json_file(path), path);
-}
+Recipe Recipe::load(const std::string& path) { return from_json(hal::load_json_file(path), path); }
 
 Recipe Recipe::for_tray(const std::string& config_dir, int tray_cells) {
   return load(config_dir + "/recipes/tray" + std::to_string(tray_cells) + ".json");

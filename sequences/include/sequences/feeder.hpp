@@ -34,9 +34,9 @@ const char* to_string(Mode m);
 
 /// Production counters, as the PLC keeps them (it cannot see a seedling: the plant scores).
 struct FeederCounters {
-  int rows = 0;            ///< rows picked and dropped
-  int trays = 0;           ///< trays finished
-  int late_cycles = 0;     ///< rows that started after their cycle timer had run out
+  int rows = 0;         ///< rows picked and dropped
+  int trays = 0;        ///< trays finished
+  int late_cycles = 0;  ///< rows that started after their cycle timer had run out
   int tray_changes = 0;
 };
 
@@ -85,6 +85,9 @@ class FeederProgram : public firmware::Program {
   void build();
   void record_step_time(Duration now);
   void raise(const std::string& name, const std::string& text);
+  /// Sensor disagreement: raise `alarm` when `axis` is done but its switch disagrees.
+  void supervise(firmware::TON& timer, hal::PulseAxis& axis, bool switch_disagrees, const char* alarm,
+                 const char* text);
 
   Recipe recipe_;
   firmware::ProcessImage& image_;
@@ -98,8 +101,8 @@ class FeederProgram : public firmware::Program {
   firmware::StepChain chain_;
 
   firmware::BitRef rod_extend_, rod_retract_, drives_enable_, tray_advance_, lamp_run_, lamp_fault_;
-  firmware::BitRef h_home_, v_home_, rod_retracted_, rod_extended_, gathered_, spread_open_,
-      tray_present_, tray_indexed_, start_button_, stop_button_, estop_ok_, reset_button_;
+  firmware::BitRef h_home_, v_home_, rod_retracted_, rod_extended_, gathered_, spread_open_, tray_present_,
+      tray_indexed_, start_button_, stop_button_, estop_ok_, reset_button_;
   firmware::RealRef rod_mm_;
   firmware::R_TRIG start_edge_, stop_edge_, reset_edge_;
   // Sensor disagreement: an axis reports done at a switch position but the switch is open.
@@ -115,7 +118,7 @@ class FeederProgram : public firmware::Program {
   bool tray_left_ = false;      // during a change: the old tray has left the stop
   int row_ = 0;
   int idle_step_ = 0, ready_step_ = 0, wait_step_ = 0;
-  Duration slot_{};          // when the present row was due to start
+  Duration slot_{};  // when the present row was due to start
   bool have_slot_ = false;
   FeederCounters counters_;
   std::vector<CycleRecord> cycles_;

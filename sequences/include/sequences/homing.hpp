@@ -18,13 +18,13 @@ using hal::Duration;
 
 /// One axis to reference on a switch.
 struct AxisHoming {
-  std::string axis;           ///< HAL axis name ("vertical")
-  std::string home_switch;    ///< input symbol that closes at the reference point
-  double direction = -1.0;    ///< sign of the approach (toward the switch)
-  double fast_mm_s = 100.0;   ///< first approach
-  double slow_mm_s = 5.0;     ///< final approach: overshoot v^2/2a = 6 um at 2000 mm/s^2
+  std::string axis;          ///< HAL axis name ("vertical")
+  std::string home_switch;   ///< input symbol that closes at the reference point
+  double direction = -1.0;   ///< sign of the approach (toward the switch)
+  double fast_mm_s = 100.0;  ///< first approach
+  double slow_mm_s = 5.0;    ///< final approach: overshoot v^2/2a = 6 um at 2000 mm/s^2
   double accel_mm_s2 = 2000.0;
-  double backoff_mm = 8.0;    ///< leaves the switch's hysteresis band
+  double backoff_mm = 8.0;  ///< leaves the switch's hysteresis band
   /// Coordinate given to the switch point. Zero then lies this far inside the switch's band,
   /// so "at home" does not balance on the contact's edge.
   double reference_mm = 1.0;
@@ -44,7 +44,7 @@ struct HomingPlan {
 
 /// Time each part took, in simulated time, filled as the chain runs.
 struct HomingRecord {
-  std::string name;      ///< "rod" or the axis name
+  std::string name;  ///< "rod" or the axis name
   Duration started{};
   Duration finished{};
   bool done = false;
@@ -55,11 +55,17 @@ struct HomingRecord {
 class HomingSteps {
  public:
   HomingSteps(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io);
-  struct Built { int first; int last; };
+  struct Built {
+    int first;
+    int last;
+  };
   Built build(firmware::StepChain& chain);
   const std::vector<HomingRecord>& records() const { return records_; }
   bool homed() const { return homed_; }
-  void clear() { homed_ = false; for (auto& r : records_) r = HomingRecord{r.name, {}, {}, false}; }
+  void clear() {
+    homed_ = false;
+    for (auto& r : records_) r = HomingRecord{r.name, {}, {}, false};
+  }
   void set_now(Duration now) { now_ = now; }
 
  private:

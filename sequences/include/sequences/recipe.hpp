@@ -3,9 +3,8 @@
 /// way of running it. Selecting a recipe is how an operator "selects another PLC program"
 /// (seed 001 §2.2.3). Loaded from JSON (recipes/*.json); every field is checked and a bad
 /// one is refused with a message naming the file and the field.
-#include <string>
-
 #include <nlohmann/json_fwd.hpp>
+#include <string>
 
 namespace rowfeed::sequences {
 
@@ -17,26 +16,26 @@ struct AxisMotion {
 
 struct Recipe {
   std::string name;
-  int tray_cells = 72;          ///< 72, 105 or 128
-  int claws = 6;                ///< one per tray column
-  int rows = 12;                ///< picks per tray
-  double tray_pitch_mm = 43.0;  ///< claw pitch when gathered (seed 001 §2.2.3)
-  double cup_pitch_mm = 85.0;   ///< claw pitch when spread
-  double row_pitch_mm = 45.0;   ///< tray rows along the horizontal axis
-  double first_row_x_mm = 150.0;  ///< horizontal position of row 0 (taught)
+  int tray_cells = 72;                 ///< 72, 105 or 128
+  int claws = 6;                       ///< one per tray column
+  int rows = 12;                       ///< picks per tray
+  double tray_pitch_mm = 43.0;         ///< claw pitch when gathered (seed 001 §2.2.3)
+  double cup_pitch_mm = 85.0;          ///< claw pitch when spread
+  double row_pitch_mm = 45.0;          ///< tray rows along the horizontal axis
+  double first_row_x_mm = 150.0;       ///< horizontal position of row 0 (taught)
   double raised_tip_height_mm = 60.0;  ///< retracted tips above the tray top, arm raised (taught)
 
-  double rate_per_min = 24.0;   ///< picks (rows) per minute; sets the cycle period
+  double rate_per_min = 24.0;  ///< picks (rows) per minute; sets the cycle period
 
   // Claw timing (seed 000 §3): the arm lowers until the retracted tips are clamp_start_mm
   // inside the plug (C_i), then the push rod extends until they reach insertion_depth_mm (I_d).
   double insertion_depth_mm = 34.0;
   double clamp_start_mm = 4.0;
-  double rod_coast_mm = 0.0;      ///< stop the rod this much early (its motor runs on)
-  double drop_height_mm = 30.0;   ///< vertical travel from raised to the drop position at A
+  double rod_coast_mm = 0.0;     ///< stop the rod this much early (its motor runs on)
+  double drop_height_mm = 30.0;  ///< vertical travel from raised to the drop position at A
 
-  double grip_dwell_s = 0.05;     ///< needles closed before lifting
-  double drop_dwell_s = 0.05;     ///< needles open before gathering
+  double grip_dwell_s = 0.05;  ///< needles closed before lifting
+  double drop_dwell_s = 0.05;  ///< needles open before gathering
 
   // Motion at the reference rate; at another rate speeds scale with rate and accelerations
   // with rate^2 (the cam is run faster), capped by the axis limits below.
