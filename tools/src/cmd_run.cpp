@@ -130,6 +130,8 @@ int run_homing(const RunOptions& o) {
   firmware::CyclicTask task(firmware::TaskConfig{}, rig.clock(), rig.io(), program, rig.alarms(), rig.meter());
   task.run_until([&] { return program.homed() || rig.alarms().any_active() || scans_done(task, o); },
                  hal::from_seconds(o.max_time_s));
+  // Two more scans: the last reference point is written, then read back into the status.
+  if (program.homed()) task.run_scans(2);
 
   std::printf("homing on the %s machine, %d-cell tray, seed %llu\n", o.hal == "sim" ? "simulated" : o.endpoint.c_str(),
               o.rig.tray_cells, static_cast<unsigned long long>(o.rig.seed));
