@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "json_util.hpp"
 #include "plant/seedlings.hpp"
 
 namespace rowfeed::plant {
@@ -31,30 +31,25 @@ double grip_force_n(double f_n, double s_j_mm2, double alpha_deg, double mu, dou
 }
 
 AnalyticPlugParams AnalyticPlugParams::from_json(const nlohmann::json& j, const std::string& where) {
+  detail::check_keys(j, where,
+                     {"friction", "compressed_area_mm2", "grip_area_per_mm_mm2", "pull_out_mean_n", "pull_out_cv",
+                      "pull_out_per_10pct_moisture", "crush_deformation_mm", "strength_cv", "best_moisture_pct",
+                      "moisture_width_pct", "plug_height_mm", "plug_height_spread_mm", "floor_clearance_mm"});
   AnalyticPlugParams p;
-  if (!j.is_object()) throw hal::ConfigError(where + ": expected an object");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    double* field = nullptr;
-    const std::string& k = it.key();
-    if (!k.empty() && k[0] == '_') continue;  // a note
-    if (k == "friction") field = &p.friction;
-    else if (k == "compressed_area_mm2") field = &p.compressed_area_mm2;
-    else if (k == "grip_area_per_mm_mm2") field = &p.grip_area_per_mm_mm2;
-    else if (k == "pull_out_mean_n") field = &p.pull_out_mean_n;
-    else if (k == "pull_out_cv") field = &p.pull_out_cv;
-    else if (k == "pull_out_per_10pct_moisture") field = &p.pull_out_per_10pct_moisture;
-    else if (k == "crush_deformation_mm") field = &p.crush_deformation_mm;
-    else if (k == "strength_cv") field = &p.strength_cv;
-    else if (k == "best_moisture_pct") field = &p.best_moisture_pct;
-    else if (k == "moisture_width_pct") field = &p.moisture_width_pct;
-    else if (k == "plug_height_mm") field = &p.plug_height_mm;
-    else if (k == "plug_height_spread_mm") field = &p.plug_height_spread_mm;
-    else if (k == "floor_clearance_mm") field = &p.floor_clearance_mm;
-    else throw hal::ConfigError(where + "." + k + ": unknown field");
-    if (!it.value().is_number() || it.value().get<double>() < 0)
-      throw hal::ConfigError(where + "." + k + ": expected a number >= 0");
-    *field = it.value().get<double>();
-  }
+  for (auto [key, field] : {std::pair{"friction", &p.friction},
+                            {"compressed_area_mm2", &p.compressed_area_mm2},
+                            {"grip_area_per_mm_mm2", &p.grip_area_per_mm_mm2},
+                            {"pull_out_mean_n", &p.pull_out_mean_n},
+                            {"pull_out_cv", &p.pull_out_cv},
+                            {"pull_out_per_10pct_moisture", &p.pull_out_per_10pct_moisture},
+                            {"crush_deformation_mm", &p.crush_deformation_mm},
+                            {"strength_cv", &p.strength_cv},
+                            {"best_moisture_pct", &p.best_moisture_pct},
+                            {"moisture_width_pct", &p.moisture_width_pct},
+                            {"plug_height_mm", &p.plug_height_mm},
+                            {"plug_height_spread_mm", &p.plug_height_spread_mm},
+                            {"floor_clearance_mm", &p.floor_clearance_mm}})
+    detail::read(j, where, key, *field, 0.0);
   return p;
 }
 

@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "json_util.hpp"
 
 namespace rowfeed::plant {
 
@@ -28,26 +28,21 @@ const char* to_string(Fate f) {
 }
 
 DropParams DropParams::from_json(const nlohmann::json& j, const std::string& where) {
+  detail::check_keys(j, where,
+                     {"swing_length_mm", "grip_frequency_hz", "damping_ratio", "plug_mass_g", "plug_entry_width_mm",
+                      "foliage_span_per_height", "leaf_stiffness_n_per_mm", "release_fraction",
+                      "release_scatter_per_mm"});
   DropParams p;
-  if (!j.is_object()) throw hal::ConfigError(where + ": expected an object");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    const std::string& k = it.key();
-    if (!k.empty() && k[0] == '_') continue;  // a note
-    double* f = k == "swing_length_mm"            ? &p.swing_length_mm
-                : k == "grip_frequency_hz"        ? &p.grip_frequency_hz
-                : k == "damping_ratio"            ? &p.damping_ratio
-                : k == "plug_mass_g"              ? &p.plug_mass_g
-                : k == "plug_entry_width_mm"      ? &p.plug_entry_width_mm
-                : k == "foliage_span_per_height"  ? &p.foliage_span_per_height
-                : k == "leaf_stiffness_n_per_mm"  ? &p.leaf_stiffness_n_per_mm
-                : k == "release_fraction"         ? &p.release_fraction
-                : k == "release_scatter_per_mm"   ? &p.release_scatter_per_mm
-                                                  : nullptr;
-    if (!f) throw hal::ConfigError(where + "." + k + ": unknown field");
-    if (!it.value().is_number() || it.value().get<double>() < 0)
-      throw hal::ConfigError(where + "." + k + ": expected a number >= 0");
-    *f = it.value().get<double>();
-  }
+  for (auto [key, field] : {std::pair{"swing_length_mm", &p.swing_length_mm},
+                            {"grip_frequency_hz", &p.grip_frequency_hz},
+                            {"damping_ratio", &p.damping_ratio},
+                            {"plug_mass_g", &p.plug_mass_g},
+                            {"plug_entry_width_mm", &p.plug_entry_width_mm},
+                            {"foliage_span_per_height", &p.foliage_span_per_height},
+                            {"leaf_stiffness_n_per_mm", &p.leaf_stiffness_n_per_mm},
+                            {"release_fraction", &p.release_fraction},
+                            {"release_scatter_per_mm", &p.release_scatter_per_mm}})
+    detail::read(j, where, key, *field, 0.0);
   if (p.swing_length_mm <= 0) throw hal::ConfigError(where + ".swing_length_mm: must be > 0");
   return p;
 }

@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "json_util.hpp"
 
 namespace rowfeed::plant {
 
@@ -32,36 +32,20 @@ std::uint64_t Random::derive(std::uint64_t seed, std::uint64_t i) {
 }
 
 SeedlingPopulation SeedlingPopulation::from_json(const nlohmann::json& j, const std::string& where) {
+  detail::check_keys(j, where,
+                     {"empty_fraction", "moisture_mean_pct", "moisture_sd_pct", "height_mean_mm", "height_sd_mm",
+                      "root_binding_sd", "poor_root_fraction", "poor_root_min", "poor_root_max", "offset_sd_mm"});
   SeedlingPopulation p;
-  if (!j.is_object()) throw hal::ConfigError(where + ": expected an object");
-  auto num = [&](const char* key, double& out, double lo, double hi) {
-    if (!j.contains(key)) return;
-    if (!j[key].is_number()) throw hal::ConfigError(where + "." + key + ": expected a number");
-    const double v = j[key].get<double>();
-    if (!(v >= lo && v <= hi))
-      throw hal::ConfigError(where + "." + key + ": outside " + std::to_string(lo) + " .. " +
-                             std::to_string(hi));
-    out = v;
-  };
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    static const char* known[] = {"empty_fraction", "moisture_mean_pct", "moisture_sd_pct",
-                                  "height_mean_mm", "height_sd_mm", "root_binding_sd",
-                                  "poor_root_fraction", "poor_root_min", "poor_root_max",
-                                  "offset_sd_mm"};
-    bool ok = !it.key().empty() && it.key()[0] == '_';  // a note
-    for (const char* k : known) ok = ok || it.key() == k;
-    if (!ok) throw hal::ConfigError(where + "." + it.key() + ": unknown field");
-  }
-  num("empty_fraction", p.empty_fraction, 0, 1);
-  num("moisture_mean_pct", p.moisture_mean_pct, 5, 90);
-  num("moisture_sd_pct", p.moisture_sd_pct, 0, 30);
-  num("height_mean_mm", p.height_mean_mm, 5, 200);
-  num("height_sd_mm", p.height_sd_mm, 0, 50);
-  num("root_binding_sd", p.root_binding_sd, 0, 1);
-  num("poor_root_fraction", p.poor_root_fraction, 0, 1);
-  num("poor_root_min", p.poor_root_min, 0, 2);
-  num("poor_root_max", p.poor_root_max, 0, 2);
-  num("offset_sd_mm", p.offset_sd_mm, 0, 20);
+  detail::read(j, where, "empty_fraction", p.empty_fraction, 0, 1);
+  detail::read(j, where, "moisture_mean_pct", p.moisture_mean_pct, 5, 90);
+  detail::read(j, where, "moisture_sd_pct", p.moisture_sd_pct, 0, 30);
+  detail::read(j, where, "height_mean_mm", p.height_mean_mm, 5, 200);
+  detail::read(j, where, "height_sd_mm", p.height_sd_mm, 0, 50);
+  detail::read(j, where, "root_binding_sd", p.root_binding_sd, 0, 1);
+  detail::read(j, where, "poor_root_fraction", p.poor_root_fraction, 0, 1);
+  detail::read(j, where, "poor_root_min", p.poor_root_min, 0, 2);
+  detail::read(j, where, "poor_root_max", p.poor_root_max, 0, 2);
+  detail::read(j, where, "offset_sd_mm", p.offset_sd_mm, 0, 20);
   return p;
 }
 
