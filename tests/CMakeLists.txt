@@ -8,7 +8,9 @@ function(rowfeed_test name)
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
     target_compile_definitions(${name} PRIVATE ROWFEED_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       ROWFEED_BINARY_DIR="${PROJECT_BINARY_DIR}")
-    catch_discover_tests(${name} TEST_PREFIX "${name}:")
+    # --warn NoTests: a CTest entry whose name matches no test case fails instead of passing
+    # with nothing run (a ';' in a test name splits it in CMake's list; keep names free of it).
+    catch_discover_tests(${name} TEST_PREFIX "${name}:" EXTRA_ARGS --warn NoTests)
   endif()
 endfunction()
 foreach(dir hal plant plant_dem firmware sequences tools hal_modbus)

@@ -64,7 +64,7 @@ TEST_CASE("TOF: Q held PT after IN falls", "[iec][tof]") {
   CHECK(t.et == 0ms);
 }
 
-TEST_CASE("TOF: a rise during the delay cancels it; PT = 0 follows IN", "[iec][tof]") {
+TEST_CASE("TOF: a rise during the delay cancels it, PT = 0 follows IN", "[iec][tof]") {
   TOF t;
   t(true, 5ms, ms(0));
   t(false, 5ms, ms(1));

@@ -58,7 +58,7 @@ TEST_CASE("io binding: read brings HAL inputs into I and AIW", "[io]") {
   CHECK(img.real("AI_ROD_MM").get() == 37.625);
 }
 
-TEST_CASE("io binding: write sends Q and AQW; forces win over the program", "[io]") {
+TEST_CASE("io binding: write sends Q and AQW, forces win over the program", "[io]") {
   Rig rig;
   ProcessImage img(rig.table);
   IoBinding io(rig.backend, img, {});

@@ -65,7 +65,7 @@ TEST_CASE("machine at start: home switches made, tray in place", "[machine]") {
   CHECK_THROWS_AS(Machine(Machine::Params{}, 100, 1, 1), rowfeed::hal::ConfigError);
 }
 
-TEST_CASE("scripted sequence: arm to row 3, down to C, grip; the cell is under claw 0", "[machine]") {
+TEST_CASE("scripted sequence: arm to row 3, down to C, grip, the cell is under claw 0", "[machine]") {
   Machine m(Machine::Params{}, 72, 1, 7);
   const auto& p = m.params();
   Script sc{m, {}};
@@ -84,12 +84,15 @@ TEST_CASE("scripted sequence: arm to row 3, down to C, grip; the cell is under c
   CHECK(s.horizontal.position_mm == Approx(c.x_mm).margin(0.3));
   for (int j = 0; j < 6; ++j)
     CHECK(s.claw_lateral_mm[static_cast<std::size_t>(j)] == Approx(m.cell(3, j).y_mm).margin(1e-9));
-  // position C: tips 10 mm above the tray top at vertical 50 mm. The arm's weight (29 N)
-  // stretches the belt and lags the rotor: asin(0.67 / 1.2) / 50 rad = 0.27 mm lower.
+  // position C: tips 10 mm above the tray top at vertical 50 mm. The arm's weight (3 kg,
+  // 29.4 N) less or plus the belt's 3 N Coulomb friction, F, stretches the belt (F / 4e5 N/m)
+  // and lags the 3 N m rotor (asin(F r / 3 N m) / 50 rad, r = 22.74 mm): 0.16-0.19 mm lower.
   sc.move(&MachineCommands::vertical_steps, p.vertical_steps_per_mm(), 0.0, 50.0, 200.0, 2000.0);
   CHECK_FALSE(s.sensors.v_home);
   CHECK(s.vertical.lost_steps == 0);
-  CHECK(s.claw.tip_z_mm == Approx(10.0 - 0.35).margin(0.15));
+  const double lag_mm = 10.0 - s.claw.tip_z_mm;
+  CHECK(lag_mm > 0.155);
+  CHECK(lag_mm < 0.20);
   // grip: the rod extends, the needles go 49.2 mm further down and close to 2.09 mm
   sc.cmd.rod_extend = true;
   sc.hold(0.5);
@@ -97,7 +100,7 @@ TEST_CASE("scripted sequence: arm to row 3, down to C, grip; the cell is under c
   CHECK_FALSE(s.sensors.rod_retracted);
   CHECK(s.sensors.rod_pot_mm == Approx(50.0));
   CHECK(s.claw.tip_gap_mm == Approx(2.09).margin(0.01));
-  CHECK(s.claw.tip_z_mm == Approx(10.0 - 0.35 - (53.05 - 3.84)).margin(0.15));
+  CHECK(s.claw.tip_z_mm == Approx(10.0 - lag_mm - (53.05 - 3.84)).margin(0.05));
   // inside the 44 mm deep cell, above its floor
   CHECK(s.claw.tip_z_mm < 0.0);
   CHECK(s.claw.tip_z_mm > c.bottom_z_mm);

@@ -136,7 +136,7 @@ steps
   CHECK(r.at(1) == "mode auto, homed yes, running yes, row 1, rows done 1");
 }
 
-TEST_CASE("stepper: names complete by unique prefix; unknown names get the nearest") {
+TEST_CASE("stepper: names complete by unique prefix, unknown names get the nearest") {
   StepperSession s(common(), {});
   CHECK(s.execute("xyzzy") == "unknown command 'xyzzy'; nearest: why, scan, next\n");
   CHECK(s.execute("st") == "ambiguous command 'st': steps, start, stop\n");

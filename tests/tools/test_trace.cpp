@@ -95,7 +95,7 @@ CommonOptions common() {
 
 }  // namespace
 
-TEST_CASE("trace: a row with a force, in VCD, CSV and JSON Lines; sigrok-cli reads the VCD back") {
+TEST_CASE("trace: a row with a force, in VCD, CSV and JSON Lines, sigrok-cli reads the VCD back") {
   const auto dir = std::filesystem::temp_directory_path() / ("rowfeed_trace_" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   const std::string vcd = (dir / "run.vcd").string(), csv = (dir / "run.csv").string(),
