@@ -18,6 +18,7 @@ struct Options {
   CycleTestOptions test;
   std::vector<double> rates{16, 20, 24};
   std::string json_file;
+  std::string picks_file;
   bool max_rate = false;
   int seeds = 1;
   bool progress = true;
@@ -131,6 +132,8 @@ std::pair<double, std::string> find_max_rate(const Options& o) {
 }
 
 void run(Options& o) {
+  if (!o.picks_file.empty() && (o.max_rate || o.seeds > 1))
+    throw hal::ConfigError("--picks: records one run; not with --max-rate or --seeds");
   if (o.max_rate) {
     const auto [rate, why] = find_max_rate(o);
     std::printf("max rate: %.2f picks/min on the %d-cell recipe (every row in its slot)\n", rate,
@@ -177,9 +180,22 @@ void run(Options& o) {
                                  << "\n";
     return;
   }
+  std::ofstream picks;
+  if (!o.picks_file.empty()) {
+    picks.open(o.picks_file);
+    if (!picks) throw hal::ConfigError("--picks " + o.picks_file + ": cannot write");
+  }
   std::vector<RateResult> results;
-  for (double rate : o.rates)
-    results.push_back(run_cycle_test(o.common, o.test, rate, progress_bar(o.progress, rate)));
+  for (double rate : o.rates) {
+    CycleTestOptions t = o.test;
+    if (picks.is_open())
+      t.on_pick = [&picks, rate](const PickRecord& r) {
+        nlohmann::json j = to_json(r);
+        j["rate_per_min"] = rate;
+        picks << j.dump() << '\n' << std::flush;  // a line per pick, kept if the run stops
+      };
+    results.push_back(run_cycle_test(o.common, t, rate, progress_bar(o.progress, rate)));
+  }
   print_table(results, o);
   if (!o.json_file.empty()) {
     nlohmann::json j = {{"tray", o.test.tray_cells}, {"seed", o.test.seed}, {"plug", o.test.plug},
@@ -217,6 +233,8 @@ void register_cycletest(CLI::App& app) {
   cmd->add_option("--recipe", o->test.recipe_file, "recipe JSON (default config/recipes/tray<N>.json)");
   cmd->add_option("--fault", o->test.faults, "inject a plant fault NAME:KIND[@SECONDS]");
   cmd->add_option("--json", o->json_file, "write the results as JSON");
+  cmd->add_option("--picks", o->picks_file,
+                  "write every pick (needle path, seedling, outcome) as a JSON line; replay one with dem --replay");
   auto trace = std::make_shared<std::string>();  // hook of `rowfeed trace` (trace_recorder.hpp)
   cmd->add_option("--trace", *trace, "also record the first rate's run: FILE.vcd, .csv or .jsonl");
   cmd->add_flag("--max-rate", o->max_rate, "find the highest rate the mechanics keep up with");

@@ -15,6 +15,7 @@
 #include "plant/dem/dem_plug_model.hpp"
 #include "plant/dem/engine.hpp"
 #include "plant/dem/pick.hpp"
+#include "pick_record.hpp"
 
 namespace rowfeed::tools {
 
@@ -36,7 +37,8 @@ struct DemOptions {
   int particles = 0;
   int tray = 72;
   std::uint64_t seed = 1;
-  std::string json_path, vtk_dir, params_path, cache_dir, fit_path;
+  std::string json_path, vtk_dir, params_path, cache_dir, fit_path, replay_path;
+  int replay_pick = 1;
   double compress_mm = 0.0;
   unsigned threads = 0;
   int variants = 1;
@@ -58,6 +60,8 @@ nlohmann::json result_json(const dem::PickResult& r) {
   return {{"lifted", r.lifted},
           {"broken", r.broken},
           {"mass_lost_fraction", r.mass_lost_fraction},
+          {"lift_mm", r.lift_mm},
+          {"plug_rise_mm", r.plug_rise_mm},
           {"pull_out_force_n", r.pull_out_force_n},
           {"root_bonds_broken", r.root_bonds_broken},
           {"root_bonds_total", r.root_bonds_total},
@@ -110,8 +114,44 @@ void run_fit(const DemOptions& o) {
               fit.check_points, fit.rms_mass_lost, fit.rms_pull_out_n, 100.0 * fit.lifted_agreement);
 }
 
+void print_pick(const plant::PickConditions& c, const plant::Seedling& s, const dem::PickResult& r);
+
+void create_vtk_dir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw hal::ConfigError("dem: --vtk: cannot create " + dir + ": " + ec.message());
+}
+
+// One pick recorded by `cycletest --picks`, run again on the packing and bonds the cycle
+// test's DEM model gave that cell: same parameters, same bits.
+void run_replay(const DemOptions& o) {
+  const PickRecord rec = load_pick_record(o.replay_path, o.replay_pick);
+  if (!rec.seedling.present) throw hal::ConfigError("dem: --replay: pick " + std::to_string(o.replay_pick) + " is an empty cell");
+  dem::DemModelOptions mo;
+  mo.params = load_params(o);
+  mo.cache_dir = o.cache_dir.empty() ? dem::default_packing_cache_dir() : o.cache_dir;
+  dem::DemPlugModel model(mo);
+  dem::PlugSetup setup = model.setup_for(rec.conditions, rec.seedling);
+  if (!o.vtk_dir.empty()) {
+    create_vtk_dir(o.vtk_dir);
+    setup.vtk_dir = o.vtk_dir;
+  }
+  const auto& pk = *setup.packing;
+  std::printf("replay: %s pick %d (%zu path samples over %.3f s), plug %zu particles\n", o.replay_path.c_str(),
+              o.replay_pick, rec.conditions.path.size(), rec.conditions.path.back().t_s, pk.size());
+  const auto t0 = Clock::now();
+  dem::PickResult r = dem::run_pick(setup, rec.conditions);
+  r.wall_s = seconds_since(t0);
+  print_pick(rec.conditions, rec.seedling, r);
+  std::printf("  recorded: lifted %s, broken %s, mass lost %.3f, pull-out force %.3f N\n",
+              rec.outcome.lifted ? "yes" : "no", rec.outcome.broken ? "yes" : "no",
+              rec.outcome.mass_lost_fraction, rec.outcome.pull_out_force_n);
+  if (!o.json_path.empty()) write_json(o.json_path, result_json(r));
+}
+
 void run_dem(const DemOptions& o) {
   if (!o.fit_path.empty()) return run_fit(o);
+  if (!o.replay_path.empty()) return run_replay(o);
   dem::DemParams params = load_params(o);
   const dem::CellGeometry cell = dem::CellGeometry::for_tray(o.tray);
   if (o.compress_mm <= 0) {  // refuse bad pick input before paying for the filling
@@ -152,9 +192,7 @@ void run_dem(const DemOptions& o) {
     throw hal::ConfigError("dem: --depth and --clamp-start are required (mm)");
   plant::PickConditions c = dem::seed000_conditions(o.tray, o.depth_mm, o.clamp_start_mm, o.speed_mm_s);
   if (!o.vtk_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(o.vtk_dir, ec);
-    if (ec) throw hal::ConfigError("dem: --vtk: cannot create " + o.vtk_dir + ": " + ec.message());
+    create_vtk_dir(o.vtk_dir);
     setup.vtk_dir = o.vtk_dir;
   }
   std::printf("time step %.3g s = %.3f x Rayleigh time %.3g s (r = %.3f mm, inertia x%g)\n",
@@ -164,8 +202,14 @@ void run_dem(const DemOptions& o) {
   t0 = Clock::now();
   dem::PickResult r = dem::run_pick(setup, c);
   r.wall_s = seconds_since(t0);
+  print_pick(c, setup.seedling, r);
+  if (!o.json_path.empty()) write_json(o.json_path, result_json(r));
+}
+
+void print_pick(const plant::PickConditions& c, const plant::Seedling& s, const dem::PickResult& r) {
   std::printf("pick: depth %.1f mm, clamp start %.1f mm, speed %.0f mm/s, moisture %.0f %%, root binding %.2f\n",
-              o.depth_mm, o.clamp_start_mm, o.speed_mm_s, o.moisture_pct, o.root_binding);
+              c.insertion_depth_mm, c.clamp_start_depth_mm, c.insertion_speed_mm_s, s.moisture_pct,
+              s.root_binding);
   std::printf("  lifted %s, broken %s, mass lost %.3f, pull-out force %.3f N, grip force %.3f N\n",
               r.lifted ? "yes" : "no", r.broken ? "yes" : "no", r.mass_lost_fraction,
               r.pull_out_force_n, r.grip_force_n);
@@ -179,7 +223,6 @@ void run_dem(const DemOptions& o) {
   std::printf("  %d particles, %llu steps of %.3g s (%.3f s simulated) in %.2f s wall, %zu neighbour builds\n", r.particles,
               static_cast<unsigned long long>(r.steps), r.dt_s, r.sim_time_s, r.wall_s,
               r.neighbour_builds);
-  if (!o.json_path.empty()) write_json(o.json_path, result_json(r));
 }
 
 // ---- bench ---------------------------------------------------------------------
@@ -287,6 +330,8 @@ void register_dem_commands(CLI::App& app) {
   cmd->add_option("--fit-surrogate", o->fit_path, "fit the surrogate table from DEM runs, write it here");
   cmd->add_option("--compress", o->compress_mm, "virtual compression test up to this deformation, mm");
   cmd->add_option("--threads", o->threads, "worker threads for --fit-surrogate (0 = all cores)");
+  cmd->add_option("--replay", o->replay_path, "run a pick recorded by cycletest --picks (JSONL) again");
+  cmd->add_option("--pick", o->replay_pick, "--replay: which record, 1 = the first line")->capture_default_str();
   cmd->add_option("--variants", o->variants, "--fit-surrogate: DEM runs per node (packings and bond draws), averaged");
   cmd->callback([o] { run_dem(*o); });
 }

@@ -123,7 +123,10 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
   plant::DropParams drop;
   if (models.contains("drop")) drop = plant::DropParams::from_json(models["drop"], models_path + ": drop");
   auto plug = make_plug_model(common, opt.plug, opt.dem_params_file);
-  plant::SeedlingHandling handling(*plug, population, opt.seed, drop);
+  std::unique_ptr<RecordingPlugModel> recorder;
+  if (opt.on_pick) recorder = std::make_unique<RecordingPlugModel>(*plug, opt.on_pick);
+  plant::SeedlingHandling handling(recorder ? static_cast<plant::PlugModel&>(*recorder) : *plug,
+                                   population, opt.seed, drop);
   rig.backend->set_substep_observer([&handling](plant::Machine& m, double dt) { handling.observe(m, dt); });
 
   sequences::FeederProgram program(recipe, *rig.image, *rig.io, rig.alarms, opt.trays);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "app.hpp"
+#include "pick_record.hpp"
 #include "plant/plug_model.hpp"
 #include "plant/seedling_handling.hpp"
 #include "sequences/feeder.hpp"
@@ -23,6 +24,7 @@ struct CycleTestOptions {
   std::vector<std::string> faults;
   std::string recipe_file;        ///< empty: config/recipes/tray<N>.json
   std::string dem_params_file;    ///< --plug dem: DemParams JSON (empty: the defaults)
+  PickObserver on_pick;           ///< called for every decided cell (cycletest --picks)
 };
 
 struct RateResult {

@@ -1,0 +1,130 @@
+// Pick records (`cycletest --picks`, `dem --replay`): every decided cell is recorded with the
+// needle path the machine produced, and a record read back is bit for bit what was run.
+#include <catch2/catch.hpp>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "cycle_run.hpp"
+#include "hal/config_error.hpp"
+#include "pick_record.hpp"
+#include "support/options.hpp"
+
+using namespace rowfeed;
+using namespace rowfeed::tools;
+using Catch::Matchers::Contains;
+
+namespace {
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+std::vector<PickRecord> record_one_tray(RateResult* result = nullptr) {
+  CycleTestOptions o;
+  o.trays = 1;
+  std::vector<PickRecord> picks;
+  o.on_pick = [&picks](const PickRecord& r) { picks.push_back(r); };
+  RateResult r = run_cycle_test(rowfeed::test::common(), o, 24.0);
+  if (result) *result = std::move(r);
+  return picks;
+}
+
+}  // namespace
+
+TEST_CASE("cycletest picks: one record per seedling, with the claw's own path", "[tools][picks]") {
+  RateResult result;
+  const auto picks = record_one_tray(&result);
+  REQUIRE(result.seedlings > 60);
+  REQUIRE(static_cast<int>(picks.size()) == result.seedlings);
+  // In the order the cells were decided, and what the cell record holds.
+  std::size_t k = 0;
+  for (const auto& cell : result.cells_detail) {
+    if (cell.fate == plant::Fate::empty) continue;
+    REQUIRE(k < picks.size());
+    CHECK(same_bits(picks[k].outcome.mass_lost_fraction, cell.pick.mass_lost_fraction));
+    CHECK(same_bits(picks[k].conditions.insertion_depth_mm, cell.insertion_depth_mm));
+    ++k;
+  }
+  for (const auto& p : picks) {
+    const auto& path = p.conditions.path;
+    REQUIRE(path.size() > 100);
+    double deepest = 0.0, closest = 1e9;
+    for (std::size_t i = 1; i < path.size(); ++i) {
+      REQUIRE(path[i].t_s >= path[i - 1].t_s);
+      deepest = std::max(deepest, path[i].tip_depth_mm);
+      closest = std::min(closest, path[i].tip_gap_mm);
+    }
+    CHECK(deepest == Approx(p.conditions.insertion_depth_mm).margin(1e-9));
+    // During the lift the depth stays the inserted one and the lift grows: the tips are at
+    // depth - lift, and the record ends as they leave the tray top (within a sample's travel).
+    for (const auto& s : path)
+      if (s.lift_mm > 0) REQUIRE(s.tip_depth_mm == p.conditions.insertion_depth_mm);
+    CHECK(path.back().lift_mm > 0.9 * deepest);
+    CHECK(path.back().tip_depth_mm - path.back().lift_mm < 0.0);
+    CHECK(path.back().tip_depth_mm - path.back().lift_mm > -1.0);
+    // Seed 001 eq. (14): the tips close to A = 2 mm at the full 50 mm stroke; the recipe stops
+    // the rod 0.5 mm early (rod_coast_mm), so they stay a little apart.
+    CHECK(closest > 2.0);
+    CHECK(closest < 2.5);
+    // The recipe starts the rod with the tips 11 mm above the plug (clamp_start_mm -11).
+    CHECK(p.conditions.clamp_start_depth_mm == Approx(-11.0).margin(0.5));
+  }
+}
+
+TEST_CASE("pick records: JSON round trip is bit-exact", "[tools][picks]") {
+  const auto picks = record_one_tray();
+  REQUIRE(!picks.empty());
+  PickRecord r = picks.front();
+  r.seedling.seed = 0xF123456789ABCDEFull;  // the high bit: stays unsigned
+  const auto text = to_json(r).dump();
+  const PickRecord b = pick_record_from_json(nlohmann::json::parse(text), "line");
+  REQUIRE(b.conditions.path.size() == r.conditions.path.size());
+  for (std::size_t i = 0; i < b.conditions.path.size(); ++i) {
+    const auto &x = r.conditions.path[i], &y = b.conditions.path[i];
+    REQUIRE(same_bits(x.t_s, y.t_s));
+    REQUIRE(same_bits(x.tip_depth_mm, y.tip_depth_mm));
+    REQUIRE(same_bits(x.tip_gap_mm, y.tip_gap_mm));
+    REQUIRE(same_bits(x.needle_angle_deg, y.needle_angle_deg));
+    REQUIRE(same_bits(x.lift_mm, y.lift_mm));
+  }
+  CHECK(same_bits(b.conditions.clamp_start_depth_mm, r.conditions.clamp_start_depth_mm));
+  CHECK(same_bits(b.conditions.insertion_speed_mm_s, r.conditions.insertion_speed_mm_s));
+  CHECK(same_bits(b.seedling.root_binding, r.seedling.root_binding));
+  CHECK(b.seedling.seed == 0xF123456789ABCDEFull);
+  CHECK(b.outcome.lifted == r.outcome.lifted);
+}
+
+TEST_CASE("pick records: a bad record names what is wrong", "[tools][picks]") {
+  const auto picks = record_one_tray();
+  REQUIRE(!picks.empty());
+  const nlohmann::json good = to_json(picks.front());
+  auto fails_with = [](const nlohmann::json& j, const std::string& what) {
+    CHECK_THROWS_WITH(pick_record_from_json(j, "f:3"), Contains(what));
+  };
+  nlohmann::json j = good;
+  j["conditions"].erase("insertion_depth_mm");
+  fails_with(j, "f:3.conditions.insertion_depth_mm: missing");
+  j = good;
+  j["conditions"]["path"][4] = {0.1, 2.0, 3.0};
+  fails_with(j, "f:3.conditions.path[4]: expected [t_s, tip_depth_mm");
+  j = good;
+  j["conditions"]["path"][5][0] = -1.0;
+  fails_with(j, "f:3.conditions.path[5]: t_s goes backwards");
+  j = good;
+  j["conditions"]["tray_cells"] = 96;
+  fails_with(j, "tray_cells: expected 72, 105 or 128");
+  j = good;
+  j["seedling"]["seed"] = -4;
+  fails_with(j, "f:3.seedling.seed: expected an unsigned integer");
+
+  const auto file = std::filesystem::temp_directory_path() / "rowfeed_test_picks.jsonl";
+  {
+    std::ofstream f(file);
+    f << good.dump() << "\n{not json\n";
+  }
+  CHECK(load_pick_record(file.string(), 1).conditions.path.size() == picks.front().conditions.path.size());
+  CHECK_THROWS_WITH(load_pick_record(file.string(), 2), Contains(":2: not JSON"));
+  CHECK_THROWS_WITH(load_pick_record(file.string(), 3), Contains("has 2 pick records, no line 3"));
+  CHECK_THROWS_WITH(load_pick_record(file.string(), 0), Contains("expected a line number >= 1"));
+  std::filesystem::remove(file);
+}

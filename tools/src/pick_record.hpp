@@ -1,0 +1,48 @@
+#pragma once
+/// \file Pick records: what the machine did to one cell (PickConditions, the needle path
+/// included), the seedling in it and what the plug model decided, as one JSON object.
+/// `cycletest --picks F.jsonl` writes a line per pick; `dem --replay F.jsonl --pick K` runs
+/// pick K again in the DEM (with VTK frames if wanted).
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "plant/plug_model.hpp"
+
+namespace rowfeed::tools {
+
+struct PickRecord {
+  plant::PickConditions conditions;
+  plant::Seedling seedling;
+  plant::PickOutcome outcome;
+};
+
+/// The record as JSON: {"conditions": {…, "path": [[t_s, tip_depth_mm, tip_gap_mm,
+/// needle_angle_deg, lift_mm], …]}, "seedling": {…}, "outcome": {…}}.
+nlohmann::json to_json(const PickRecord& r);
+/// Parses what to_json wrote; throws hal::ConfigError naming `where` and the bad key.
+PickRecord pick_record_from_json(const nlohmann::json& j, const std::string& where);
+/// Line `line` (1-based) of a JSONL file of records; throws hal::ConfigError.
+PickRecord load_pick_record(const std::string& path, int line);
+
+using PickObserver = std::function<void(const PickRecord&)>;
+
+/// A PlugModel that decides through another and reports every decided cell, in call order.
+class RecordingPlugModel : public plant::PlugModel {
+ public:
+  RecordingPlugModel(plant::PlugModel& inner, PickObserver observer)
+      : inner_(inner), observer_(std::move(observer)) {}
+  std::string name() const override { return inner_.name(); }
+  plant::PickOutcome pick(const plant::PickConditions& c, const plant::Seedling& s) override;
+  std::vector<plant::PickOutcome> pick_row(std::span<const plant::PickConditions> c,
+                                           std::span<const plant::Seedling> s) override;
+
+ private:
+  plant::PlugModel& inner_;
+  PickObserver observer_;
+};
+
+}  // namespace rowfeed::tools
