@@ -98,9 +98,11 @@ void SeedlingHandling::observe(Machine& m, double dt_s) {
       grip_rod_mm_ = std::max(grip_rod_mm_, st.rod.rod_mm);
       if (++sample_skip_ >= kSampleEvery || tip_z >= 0.0) {
         sample_skip_ = 0;
+        // Depth as inserted plus the lift since: the tips are at depth - lift (= -tip_z).
+        const double lift = std::max(0.0, max_depth_mm_ + tip_z);
+        const double depth = lift > 0.0 ? max_depth_mm_ : -tip_z;
         for (auto& c : claws_)
-          c.path.push_back({t_s_ - entry_t_s_, -tip_z, st.claw.tip_gap_mm, st.claw.beta_deg,
-                            std::max(0.0, max_depth_mm_ + tip_z)});
+          c.path.push_back({t_s_ - entry_t_s_, depth, st.claw.tip_gap_mm, st.claw.beta_deg, lift});
       }
       if (tip_z >= 0.0) finish_pick(m);
       break;

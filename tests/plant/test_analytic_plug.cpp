@@ -24,7 +24,7 @@ PickConditions full_stroke_path(double above_mm, double stroke_mm = 49.0) {
   }
   const NeedleSample last = c.path.back();
   for (double lift = 0.5; lift <= 20.0; lift += 0.5, t += 0.002)
-    c.path.push_back({t, last.tip_depth_mm - lift, last.tip_gap_mm, last.needle_angle_deg, lift});
+    c.path.push_back({t, last.tip_depth_mm, last.tip_gap_mm, last.needle_angle_deg, lift});
   c.insertion_depth_mm = last.tip_depth_mm;
   c.clamp_start_depth_mm = -above_mm;
   return c;

@@ -177,7 +177,7 @@ TEST_CASE("a short pick is deterministic: twice, and on 1 vs 2 threads") {
   CHECK(r1[0].pull_out_force_n != r1[1].pull_out_force_n);  // different seedlings differ
 }
 
-TEST_CASE("needles in a loose packing lift nothing; with strong root bonds the plug comes out") {
+TEST_CASE("needles in a loose packing lift nothing, with strong root bonds the plug comes out") {
   PlugSetup loose;
   loose.params = small_plug();
   loose.params.particle_particle.cohesion_j_m3 = 0.0;
@@ -204,10 +204,15 @@ TEST_CASE("needles in a loose packing lift nothing; with strong root bonds the p
   CHECK(b.pull_out_force_n > 0.9 * m * 9.81);
 }
 
-TEST_CASE("drop phase: withdrawn needles release a whole plug; needles that glue it keep it") {
+TEST_CASE("drop phase: withdrawn needles release a whole plug, needles that glue it keep it") {
   const PlugSetup bonded = strongly_rooted();
   const PickResult a = run_pick(bonded, short_pick(30.0));
   REQUIRE(a.lifted);
+  // The 30 mm lift leaves the plug's bottom in the cell: it is lifted on until clear of the
+  // rim (44 + 3 mm), then brought to rest; the whole plug rises with the needles, once.
+  CHECK(a.lift_mm > 47.0);
+  CHECK(a.lift_mm < 52.0);
+  CHECK(a.plug_rise_mm == Approx(a.lift_mm).epsilon(0.08));
   REQUIRE(a.drop_simulated);
   CHECK(a.released);
   // It leaves while the needles withdraw (0.1 s), falling at most from rest since then.

@@ -116,7 +116,7 @@ DemParams dem_params_from_json(const nlohmann::json& j) {
               "bond_probability", "bond_radius_factor", "bond_modulus_pa", "bond_shear_ratio",
               "bond_tensile_pa", "bond_shear_pa", "bond_damping_ratio", "wall_adhesion_j_m3", "moisture_optimum_pct",
               "moisture_span_pct", "moisture_floor", "broken_mass_fraction",
-              "lifted_mass_fraction", "needle_offset_y_mm", "needle_length_mm", "drop_open_s", "drop_max_s"});
+              "lifted_mass_fraction", "needle_offset_y_mm", "needle_length_mm", "drop_open_s", "drop_max_s", "lift_clearance_mm"});
   read_material(j, "particle", p.particle);
   read_material(j, "needle", p.needle);
   read_material(j, "cell", p.cell);
@@ -152,6 +152,7 @@ DemParams dem_params_from_json(const nlohmann::json& j) {
   read(j, "", "lifted_mass_fraction", p.lifted_mass_fraction, 0.0, 1.0);
   read(j, "", "drop_open_s", p.drop_open_s, 0.0, 1.0);
   read(j, "", "drop_max_s", p.drop_max_s, 0.001, 5.0);
+  read(j, "", "lift_clearance_mm", p.lift_clearance_mm, 0.0, 100.0);
   read(j, "", "needle_offset_y_mm", p.needle_offset_y_mm, 0.0, 30.0);
   read(j, "", "needle_length_mm", p.needle_length_mm, 5.0, 500.0);
   return p;

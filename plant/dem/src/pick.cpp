@@ -100,6 +100,34 @@ Engine make_engine(const PlugSetup& s) {
   return e;
 }
 
+// The machine's path ends when the tips leave the tray top, with the plug's bottom still
+// (cell depth - insertion depth) inside the cell. The arm goes on rising, so continue the
+// lift at its last speed (1 ms samples) until the bottom is `lift_mm` up, clear of the rim,
+// then bring it to rest in `stop_s` (constant deceleration) and hold as long, so that the
+// drop phase starts from a plug at rest on the needles as after the seed 000 path.
+void extend_lift(std::vector<plant::NeedleSample>& path, double lift_mm, double stop_s) {
+  if (path.size() < 2 || path.back().lift_mm <= 0.0 || path.back().lift_mm >= lift_mm) return;
+  const auto& a = path[path.size() - 2];
+  const auto& b = path.back();
+  const double dt = b.t_s - a.t_s;
+  const double v = dt > 0 && b.lift_mm > a.lift_mm ? (b.lift_mm - a.lift_mm) / dt : 200.0;
+  plant::NeedleSample s = b;
+  auto push = [&](double t_s, double lift) {
+    s.lift_mm = lift;
+    s.t_s = t_s;
+    path.push_back(s);
+  };
+  while (s.lift_mm < lift_mm) {
+    const double step = std::min(v * 1e-3, lift_mm - s.lift_mm);
+    push(s.t_s + step / v, s.lift_mm + step);
+  }
+  const double t0 = s.t_s, l0 = s.lift_mm;
+  for (int k = 1; k <= 50; ++k) {
+    const double u = std::min(1.0, k / 25.0);  // 25 samples decelerating, 25 at rest
+    push(t0 + k * stop_s / 25.0, l0 + v * stop_s * (u - 0.5 * u * u));
+  }
+}
+
 struct Pose {
   double depth_mm, gap_mm, angle_deg, lift_mm;
 };
@@ -295,6 +323,7 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
   Engine e = make_engine(setup);
   const Packing& pk = *setup.packing;
   const double top = pk.top_mm;
+  if (p.lift_clearance_mm > 0) extend_lift(path, pk.cell.depth_mm + p.lift_clearance_mm, 0.03);
   const double needle_r = 0.5 * cond.needle_diameter_mm * 1e-3;
   for (int k = 0; k < 4; ++k) e.add_capsule(Capsule{{}, {}, needle_r, {}, true});
   const double dt = e.dt_s();
@@ -415,6 +444,8 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
   const double frac = cm / std::max(mass, 1e-30);
   const double rise_mm = cm > 0 ? (cz / cm - z0) * 1e3 : 0.0;
   res.mass_lost_fraction = 1.0 - frac;
+  res.lift_mm = lift_final;
+  res.plug_rise_mm = rise_mm;
   res.lifted = frac >= p.lifted_mass_fraction && rise_mm >= 0.5 * lift_final;
   res.broken = res.lifted && res.mass_lost_fraction > p.broken_mass_fraction;
   if (res.lifted && !res.broken && p.drop_open_s > 0) {

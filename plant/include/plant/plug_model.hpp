@@ -10,14 +10,16 @@
 
 namespace rowfeed::plant {
 
-/// One sample of the needle pair's motion, relative to the cell: depth of the tips below
-/// the plug's top surface (negative = above it) and the distance between the two tips.
+/// One sample of the needle pair's motion, relative to the cell: how deep the tips went in
+/// below the plug's top surface (negative = above it), how far the claw has been lifted
+/// since, and the distance between the two tips. The tips are (tip_depth_mm - lift_mm)
+/// below the plug's original top: during the lift tip_depth_mm stays at the depth gripped.
 struct NeedleSample {
   double t_s = 0.0;            ///< time since the needles first touched the plug
-  double tip_depth_mm = 0.0;   ///< below the plug top, + downwards
+  double tip_depth_mm = 0.0;   ///< inserted depth below the plug top, + downwards
   double tip_gap_mm = 0.0;     ///< distance between the two needle tips
   double needle_angle_deg = 0.0;  ///< each needle's angle from vertical
-  double lift_mm = 0.0;        ///< how far the arm has lifted the claw since the grip (>= 0)
+  double lift_mm = 0.0;        ///< how far the claw has risen since the grip (>= 0)
 };
 
 /// The seedling in one cell, drawn once per cell from the run's seeded generator.

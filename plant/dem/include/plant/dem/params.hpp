@@ -92,6 +92,9 @@ struct DemParams {
   // claw's path in reverse in drop_open_s (STEP blend) while the finger base holds the plug.
   double drop_open_s = 0.1;   ///< rod retraction over the inserted length (assumed); 0 = no drop phase
   double drop_max_s = 0.15;   ///< a plug still on the needles after this is stuck
+  /// A path that ends with the plug's bottom still in the cell (the machine's ends as the
+  /// tips leave the tray top) is lifted on until the bottom is this far above the rim; 0 = off.
+  double lift_clearance_mm = 3.0;
 
   // Outcome.
   /// Mass lost above this -> broken (S2). Inside the gap of the bimodal mass lost of 70 machine

@@ -62,6 +62,8 @@ struct PickResult {
   bool lifted = false;
   bool broken = false;
   double mass_lost_fraction = 0.0;   ///< plug mass not in the lifted main cluster
+  double lift_mm = 0.0;              ///< how far the needles rose after the grip (path end)
+  double plug_rise_mm = 0.0;         ///< mass-weighted rise of that cluster by then
   double pull_out_force_n = 0.0;     ///< peak upward force of the needles while lifting
   double grip_force_n = 0.0;         ///< mean horizontal squeeze of one finger at grip, N
   int root_bonds_broken = 0;
