@@ -53,6 +53,7 @@ PairLaw PairLaw::make(const Material& a, const Material& b, const PairCoefficien
   l.friction = c.friction;
   l.rolling_friction = c.rolling_friction;
   l.cohesion_j_m3 = c.cohesion_j_m3;
+  l.pull_off_n = c.pull_off_n;
   return l;
 }
 
@@ -326,7 +327,7 @@ void Engine::wall_contact(std::size_t i, std::size_t obj, Vec3 n, double overlap
   const double kn = 4.0 / 3.0 * law.e_star_pa * sq;
   const double gn = -kDampPre * law.beta * std::sqrt(2.0 * law.e_star_pa * sq * mi);
   double fn = kn * overlap - gn * vn;
-  fn -= law.cohesion_j_m3 * cohesion_area_m2;
+  fn -= law.cohesion_j_m3 * cohesion_area_m2 + law.pull_off_n;
   const double kt = 8.0 * law.g_star_pa * sq;
   const double gt = std::sqrt(4.0 * law.g_star_pa / law.e_star_pa) * gn;
   Vec3 sh = rotate_into_plane(load(wall_shear_, hk), n) + dt_ * vt;

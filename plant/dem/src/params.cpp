@@ -114,7 +114,7 @@ DemParams dem_params_from_json(const nlohmann::json& j) {
               "radius_min_mm", "expected_solid_fraction", "dt_fraction_of_rayleigh", "dt_s", "fill_dt_fraction_of_rayleigh", "inertia_scale",
               "skin_mm", "fill_fall_s", "fill_rest_s", "fill_overfill", "bond_gap_factor",
               "bond_probability", "bond_radius_factor", "bond_modulus_pa", "bond_shear_ratio",
-              "bond_tensile_pa", "bond_shear_pa", "bond_damping_ratio", "wall_adhesion_j_m3", "moisture_optimum_pct",
+              "bond_tensile_pa", "bond_shear_pa", "bond_damping_ratio", "wall_adhesion_j_m3", "wall_pull_off_n", "moisture_optimum_pct",
               "moisture_span_pct", "moisture_floor", "broken_mass_fraction",
               "lifted_mass_fraction", "needle_offset_y_mm", "needle_length_mm", "drop_open_s", "drop_max_s", "lift_clearance_mm"});
   read_material(j, "particle", p.particle);
@@ -145,6 +145,7 @@ DemParams dem_params_from_json(const nlohmann::json& j) {
   read(j, "", "bond_shear_pa", p.bond_shear_pa, 0.0, 1e9);
   read(j, "", "bond_damping_ratio", p.bond_damping_ratio, 0.0, 2.0);
   read(j, "", "wall_adhesion_j_m3", p.wall_adhesion_j_m3, 0.0, 1e9);
+  read(j, "", "wall_pull_off_n", p.wall_pull_off_n, 0.0, 10.0);
   read(j, "", "moisture_optimum_pct", p.moisture_optimum_pct, 0.0, 100.0);
   read(j, "", "moisture_span_pct", p.moisture_span_pct, 1.0, 200.0);
   read(j, "", "moisture_floor", p.moisture_floor, 0.0, 1.0);

@@ -32,6 +32,7 @@ struct PairLaw {
   double friction = 0.0;
   double rolling_friction = 0.0;
   double cohesion_j_m3 = 0.0;
+  double pull_off_n = 0.0;
   static PairLaw make(const Material& a, const Material& b, const PairCoefficients& c);
 };
 

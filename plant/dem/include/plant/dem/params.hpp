@@ -23,6 +23,7 @@ struct PairCoefficients {
   double friction = 0.65;          ///< static (Coulomb) friction
   double rolling_friction = 0.05;  ///< CDT mu_r (not in Table 6; LIGGGHTS peer value)
   double cohesion_j_m3 = 0.0;      ///< SJKR cohesion energy density k: F = k * contact area
+  double pull_off_n = 0.0;         ///< constant adhesive force while touching (EEPA's f0 form), N
 };
 
 /// The cell of one tray type: an inverted square frustum, open at the top.
@@ -82,6 +83,9 @@ struct DemParams {
   /// Roots stuck to the cell wall: SJKR k (J/m^3) particle-cell during the pick only (not
   /// while filling), times root binding. Calibration knob for the pull-out force.
   double wall_adhesion_j_m3 = 3.0e5;  // calibrated: nominal pull-out ~2.1 N (seed 000: 2.443 N)
+  /// The same as a constant pull-off per particle-cell contact (N, times root binding): it
+  /// does not grow with the overlap, so it cannot suck particles into the wall as SJKR does.
+  double wall_pull_off_n = 0.0;
 
   // Moisture: SJKR k follows moisture as 1 - ((m - m_opt)/m_span)^2, floored (assumed law).
   double moisture_optimum_pct = 45.0;
