@@ -353,77 +353,108 @@ void Engine::wall_contact(std::size_t i, std::size_t obj, Vec3 n, double overlap
 
 void Engine::compute_forces() {
   const std::size_t n = r.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    fx[i] = 0.0;
-    fy[i] = 0.0;
-    fz[i] = -weight_[i];
-    tx[i] = ty[i] = tz[i] = 0.0;
+  // Local views: the stores into the force sums cannot alias the state, so the compiler keeps
+  // the data pointers and i's values in registers instead of reloading them every pair.
+  const double* __restrict px = x.data();
+  const double* __restrict py = y.data();
+  const double* __restrict pz = z.data();
+  const double* __restrict pvx = vx.data();
+  const double* __restrict pvy = vy.data();
+  const double* __restrict pvz = vz.data();
+  const double* __restrict pwx = wx.data();
+  const double* __restrict pwy = wy.data();
+  const double* __restrict pwz = wz.data();
+  const double* __restrict pr = r.data();
+  const double* __restrict pinv_i = inv_i.data();
+  double* __restrict pfx = fx.data();
+  double* __restrict pfy = fy.data();
+  double* __restrict pfz = fz.data();
+  double* __restrict ptx = tx.data();
+  double* __restrict pty = ty.data();
+  double* __restrict ptz = tz.data();
+  {
+    const double* __restrict w = weight_.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      pfx[i] = 0.0;
+      pfy[i] = 0.0;
+      pfz[i] = -w[i];
+      ptx[i] = pty[i] = ptz[i] = 0.0;
+    }
   }
   // Particle-particle contacts.
   const double coh = pp_.cohesion_j_m3 * cohesion_scale_;
   const double es = pp_.e_star_pa, gs = pp_.g_star_pa;
   const double damp_t_over_n = std::sqrt(4.0 * gs / es);
+  const double friction = pp_.friction, rolling = pp_.rolling_friction, dt = dt_;
+  const std::size_t* __restrict off = nb_off_.data();
+  const int* __restrict nbj = nb_j_.data();
+  const double* __restrict preff = pair_reff_.data();
+  const double* __restrict pdamp = pair_damp_.data();
+  double* __restrict psh = shear_.data();
+  double* __restrict pfn = pair_fn_.data();
+  double* __restrict pov = pair_ov_.data();
   for (std::size_t i = 0; i < n; ++i) {
-    const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
-    for (std::size_t k = nb_off_[i]; k < nb_off_[i + 1]; ++k) {
-      const auto j = static_cast<std::size_t>(nb_j_[k]);
-      const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
+    const double xi = px[i], yi = py[i], zi = pz[i], ri = pr[i];
+    for (std::size_t k = off[i]; k < off[i + 1]; ++k) {
+      const auto j = static_cast<std::size_t>(nbj[k]);
+      const double dx = xi - px[j], dy = yi - py[j], dz = zi - pz[j];
       const double d2 = dx * dx + dy * dy + dz * dz;
-      const double rs = ri + r[j];
+      const double rj = pr[j];
+      const double rs = ri + rj;
       if (d2 >= rs * rs) {
-        shear_[3 * k] = shear_[3 * k + 1] = shear_[3 * k + 2] = 0.0;
-        pair_fn_[k] = 0.0;
-        pair_ov_[k] = 0.0;
+        psh[3 * k] = psh[3 * k + 1] = psh[3 * k + 2] = 0.0;
+        pfn[k] = 0.0;
+        pov[k] = 0.0;
         continue;
       }
       const double d = std::sqrt(d2);
       const double inv_d = 1.0 / d;
       const double ov = rs - d;
       const Vec3 nv{dx * inv_d, dy * inv_d, dz * inv_d};  // from j to i
-      const double reff = pair_reff_[k];
-      const Vec3 wsum{ri * wx[i] + r[j] * wx[j], ri * wy[i] + r[j] * wy[j],
-                      ri * wz[i] + r[j] * wz[j]};
-      const Vec3 vrel = Vec3{vx[i] - vx[j], vy[i] - vy[j], vz[i] - vz[j]} - cross(wsum, nv);
+      const double reff = preff[k];
+      const Vec3 wsum{ri * pwx[i] + rj * pwx[j], ri * pwy[i] + rj * pwy[j],
+                      ri * pwz[i] + rj * pwz[j]};
+      const Vec3 vrel = Vec3{pvx[i] - pvx[j], pvy[i] - pvy[j], pvz[i] - pvz[j]} - cross(wsum, nv);
       const double vn = dot(vrel, nv);
       const Vec3 vt = vrel - vn * nv;
       const double sq = std::sqrt(reff * ov);
       const double kn = 4.0 / 3.0 * es * sq;
-      const double gn = pair_damp_[k] * std::sqrt(sq);  // -2 sqrt(5/6) beta sqrt(2 E* sq m*)
+      const double gn = pdamp[k] * std::sqrt(sq);  // -2 sqrt(5/6) beta sqrt(2 E* sq m*)
       double fn = kn * ov - gn * vn;
       if (coh > 0) {
         // SJKR: k times the area of the lens circle of two overlapping spheres.
         const double area = -kPi / 4.0 *
-                            ((d - ri - r[j]) * (d + ri - r[j]) * (d - ri + r[j]) * (d + rs)) /
-                            d2;
+                            ((d - ri - rj) * (d + ri - rj) * (d - ri + rj) * (d + rs)) / d2;
         fn -= coh * area;
       }
-      pair_fn_[k] = fn;
-      pair_ov_[k] = ov;
+      pfn[k] = fn;
+      pov[k] = ov;
       const double kt = 8.0 * gs * sq;
       const double gt = damp_t_over_n * gn;  // sqrt(8 G* / 2 E*) times the normal damping
-      Vec3 sh = rotate_into_plane(load(shear_, k), nv) + dt_ * vt;
-      const Vec3 ft = tangential_force(sh, kt, gt, vt, pp_.friction * std::fabs(fn));
-      store(shear_, k, sh);
+      Vec3 sh = rotate_into_plane(Vec3{psh[3 * k], psh[3 * k + 1], psh[3 * k + 2]}, nv) + dt * vt;
+      const Vec3 ft = tangential_force(sh, kt, gt, vt, friction * std::fabs(fn));
+      psh[3 * k] = sh.x;
+      psh[3 * k + 1] = sh.y;
+      psh[3 * k + 2] = sh.z;
       const Vec3 f = fn * nv + ft;
-      fx[i] += f.x; fy[i] += f.y; fz[i] += f.z;
-      fx[j] -= f.x; fy[j] -= f.y; fz[j] -= f.z;
+      pfx[i] += f.x; pfy[i] += f.y; pfz[i] += f.z;
+      pfx[j] -= f.x; pfy[j] -= f.y; pfz[j] -= f.z;
       const Vec3 c = cross(nv, ft);  // torque_i = -ri n x ft, torque_j = -rj n x ft
-      Vec3 ti = -ri * c, tj = -r[j] * c;
-      if (pp_.rolling_friction > 0) {
-        const Vec3 wr{wx[i] - wx[j], wy[i] - wy[j], wz[i] - wz[j]};
+      Vec3 ti = -ri * c, tj = -rj * c;
+      if (rolling > 0) {
+        const Vec3 wr{pwx[i] - pwx[j], pwy[i] - pwy[j], pwz[i] - pwz[j]};
         const double w2 = dot(wr, wr);
         if (w2 > 0) {
           const double wm = std::sqrt(w2);
-          const double ieff = 1.0 / (inv_i[i] + inv_i[j]);
-          const double tr =
-              std::min(pp_.rolling_friction * std::fabs(fn) * reff, wm * ieff / dt_);
+          const double ieff = 1.0 / (pinv_i[i] + pinv_i[j]);
+          const double tr = std::min(rolling * std::fabs(fn) * reff, wm * ieff / dt);
           const Vec3 trv = (tr / wm) * wr;
           ti = ti - trv;
           tj = tj + trv;
         }
       }
-      tx[i] += ti.x; ty[i] += ti.y; tz[i] += ti.z;
-      tx[j] += tj.x; ty[j] += tj.y; tz[j] += tj.z;
+      ptx[i] += ti.x; pty[i] += ti.y; ptz[i] += ti.z;
+      ptx[j] += tj.x; pty[j] += tj.y; ptz[j] += tj.z;
     }
   }
   // Bonds: normal and shear springs with damping; break on tensile or shear stress.
