@@ -192,11 +192,7 @@ void Engine::add_bond(int i, int j, double tensile_pa, double shear_pa, int zone
 }
 
 bool Engine::needs_rebuild() const {
-  if (nb_off_.size() != r.size() + 1 || x0_.size() != r.size()) return true;
-  // The half list stays valid while no pair has closed in by more than the skin. Measuring
-  // displacements from a common translation c (the midrange) keeps that bound, |d_i - d_j|
-  // <= |d_i - c| + |d_j - c| <= skin, and spares the rebuilds a rigidly lifted plug would
-  // otherwise cost every skin/2 of travel. Walls and needles are not in the list.
+  if (!have_list()) return true;
   const std::size_t n = r.size();
   double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
   for (std::size_t i = 0; i < n; ++i) {
@@ -206,8 +202,23 @@ bool Engine::needs_rebuild() const {
       hi[a] = std::max(hi[a], d[a]);
     }
   }
+  return moved_past_skin(lo, hi);
+}
+
+bool Engine::moved_past_skin(const double lo[3], const double hi[3]) const {
+  // The half list stays valid while no pair has closed in by more than the skin. Measuring
+  // displacements from a common translation c (the midrange) keeps that bound, |d_i - d_j|
+  // <= |d_i - c| + |d_j - c| <= skin, and spares the rebuilds a rigidly lifted plug would
+  // otherwise cost every skin/2 of travel. Walls and needles are not in the list.
   const double cx = 0.5 * (lo[0] + hi[0]), cy = 0.5 * (lo[1] + hi[1]), cz = 0.5 * (lo[2] + hi[2]);
   const double lim = 0.25 * skin_ * skin_;  // (skin/2)^2
+  // Rounding is monotone, so no particle's |d - c| on an axis exceeds the larger of hi - c and
+  // c - lo as computed: when that corner passes, every particle passes (the usual case at
+  // rest) and the loop below would say the same. A NaN or inf bound falls through to it.
+  const double ex = std::max(hi[0] - cx, cx - lo[0]), ey = std::max(hi[1] - cy, cy - lo[1]),
+               ez = std::max(hi[2] - cz, cz - lo[2]);
+  if (ex * ex + ey * ey + ez * ez <= lim) return false;
+  const std::size_t n = r.size();
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = x[i] - x0_[i] - cx, dy = y[i] - y0_[i] - cy, dz = z[i] - z0_[i] - cz;
     if (dx * dx + dy * dy + dz * dz > lim) return true;
@@ -552,13 +563,23 @@ void Engine::step() {
     primed_ = true;
   }
   const double h = 0.5 * dt_;
+  // Kick, drift, and the displacement range needs_rebuild() would take, in one pass.
+  const bool listed = have_list();
+  double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
   for (std::size_t i = 0; i < n; ++i) {
     const double a = h * inv_m[i], b = h * inv_i[i];
     vx[i] += a * fx[i]; vy[i] += a * fy[i]; vz[i] += a * fz[i];
     wx[i] += b * tx[i]; wy[i] += b * ty[i]; wz[i] += b * tz[i];
     x[i] += dt_ * vx[i]; y[i] += dt_ * vy[i]; z[i] += dt_ * vz[i];
+    if (listed) {
+      const double d[3] = {x[i] - x0_[i], y[i] - y0_[i], z[i] - z0_[i]};
+      for (int c = 0; c < 3; ++c) {
+        lo[c] = std::min(lo[c], d[c]);
+        hi[c] = std::max(hi[c], d[c]);
+      }
+    }
   }
-  if (needs_rebuild()) build_neighbours();
+  if (!listed || moved_past_skin(lo, hi)) build_neighbours();
   compute_forces();
   for (std::size_t i = 0; i < n; ++i) {
     const double a = h * inv_m[i], b = h * inv_i[i];

@@ -112,6 +112,10 @@ class Engine {
   void compute_forces();
   void build_neighbours();
   bool needs_rebuild() const;
+  bool have_list() const { return nb_off_.size() == r.size() + 1 && x0_.size() == r.size(); }
+  /// Whether displacements since the build, ranging over [lo, hi] per axis (m), call for a
+  /// rebuild.
+  bool moved_past_skin(const double lo[3], const double hi[3]) const;
   void wall_contact(std::size_t i, std::size_t obj, Vec3 n, double overlap, double r_eff,
                     Vec3 wall_vel, const PairLaw& law, double cohesion_area_m2);
 
