@@ -10,6 +10,9 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 // 2 sqrt(5/6): LIGGGHTS `hertz` damping prefactor (Tsuji-type, exact restitution).
 const double kDampPre = 2.0 * std::sqrt(5.0 / 6.0);
+// A plane's list of near particles holds while no particle has drifted further than this many
+// skins since the neighbour build.
+constexpr double kListDrift = 0.5;
 
 inline Vec3 load(const std::vector<double>& v, std::size_t k) {
   return {v[3 * k], v[3 * k + 1], v[3 * k + 2]};
@@ -65,6 +68,7 @@ Engine::Engine(const DemParams& params, double dt_s)
 
 void Engine::set_particles(const std::vector<double>& px, const std::vector<double>& py,
                            const std::vector<double>& pz, const std::vector<double>& pr) {
+  plane_lists_.clear();
   const std::size_t n = pr.size();
   x = px;
   y = py;
@@ -105,6 +109,7 @@ void Engine::set_particles(const std::vector<double>& px, const std::vector<doub
 }
 
 void Engine::keep_particles(const std::vector<char>& keep) {
+  plane_lists_.clear();
   std::vector<int> new_index(r.size(), -1);
   std::size_t k = 0;
   for (std::size_t i = 0; i < r.size(); ++i) {
@@ -140,6 +145,7 @@ void Engine::keep_particles(const std::vector<char>& keep) {
 }
 
 void Engine::set_cell(const CellGeometry& cell) {
+  plane_lists_.clear();
   planes_.clear();
   const double h = cell.depth_mm * 1e-3;
   const double b = 0.5 * cell.bottom_mm * 1e-3, t = 0.5 * cell.top_mm * 1e-3;
@@ -155,6 +161,7 @@ void Engine::set_cell(const CellGeometry& cell) {
 }
 
 int Engine::add_plane(const Plane& p) {
+  plane_lists_.clear();
   // Wall history is indexed planes first, then capsules: keep it consistent.
   planes_.push_back(p);
   wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
@@ -162,6 +169,7 @@ int Engine::add_plane(const Plane& p) {
 }
 
 int Engine::add_capsule(const Capsule& c) {
+  plane_lists_.clear();
   capsules_.push_back(c);
   wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
   return static_cast<int>(capsules_.size()) - 1;
@@ -191,7 +199,7 @@ void Engine::add_bond(int i, int j, double tensile_pa, double shear_pa, int zone
   b_alive_.push_back(1);
 }
 
-bool Engine::needs_rebuild() const {
+bool Engine::needs_rebuild() {
   if (!have_list()) return true;
   const std::size_t n = r.size();
   double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
@@ -202,7 +210,9 @@ bool Engine::needs_rebuild() const {
       hi[a] = std::max(hi[a], d[a]);
     }
   }
-  return moved_past_skin(lo, hi);
+  if (moved_past_skin(lo, hi)) return true;
+  note_drift(lo, hi);
+  return false;
 }
 
 bool Engine::moved_past_skin(const double lo[3], const double hi[3]) const {
@@ -226,8 +236,14 @@ bool Engine::moved_past_skin(const double lo[3], const double hi[3]) const {
   return false;
 }
 
+void Engine::note_drift(const double lo[3], const double hi[3]) {
+  drift_m_ = 0.0;
+  for (int a = 0; a < 3; ++a) drift_m_ = std::max({drift_m_, -lo[a], hi[a]});
+}
+
 void Engine::build_neighbours() {
   ++builds_;
+  drift_m_ = 0.0;
   const std::size_t n = r.size();
   double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
   for (std::size_t i = 0; i < n; ++i) {
@@ -501,20 +517,48 @@ void Engine::compute_forces() {
   }
   // Walls and needles.
   obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
+  if (plane_lists_.size() != planes_.size()) plane_lists_.assign(planes_.size(), PlaneList{});
   for (std::size_t p = 0; p < planes_.size(); ++p) {
     const Plane& pl = planes_[p];
     if (!pl.active) continue;
-    for (std::size_t i = 0; i < n; ++i) {
+    auto touch = [&](std::size_t i) {
       const double dist = pl.n.x * x[i] + pl.n.y * y[i] + pl.n.z * z[i] - pl.offset_m;
       const double ov = r[i] - dist;
       if (ov <= 0.0) {
         double* h = &wall_shear_[3 * (p * n + i)];
         if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
-        continue;
+        return ov;
       }
       const double area = ov > 0 ? kPi * (r[i] * r[i] - dist * dist) : 0.0;
       wall_contact(i, p, pl.n, ov, r[i], pl.vel_m_s, pc_, area);
+      return ov;
+    };
+    PlaneList& list = plane_lists_[p];
+    const bool same_plane = list.n.x == pl.n.x && list.n.y == pl.n.y && list.n.z == pl.n.z &&
+                            list.offset_m == pl.offset_m;
+    if (list.valid && list.build == builds_ && same_plane && drift_m_ <= kListDrift * skin_) {
+      // Only the particles that can reach the plane; the rest are apart with zero springs.
+      for (const int i : list.near) touch(static_cast<std::size_t>(i));
+      continue;
     }
+    // Every particle, as a list for the next steps: one not near now stays apart while the
+    // plane holds still and no particle has drifted more than kListDrift skins since the
+    // build (a component of n.(x_t - x_now) is at most |n|_1 (drift_m_ + kListDrift skin)).
+    // The slack covers rounding in dist, far below the skin.
+    const bool collect = drift_m_ <= kListDrift * skin_;
+    const double n1 = std::fabs(pl.n.x) + std::fabs(pl.n.y) + std::fabs(pl.n.z);
+    const double reach = n1 * (drift_m_ + kListDrift * skin_);
+    list.near.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double ov = touch(i);
+      const double slack = 1e-12 * (n1 * (std::fabs(x[i]) + std::fabs(y[i]) + std::fabs(z[i])) +
+                                    std::fabs(pl.offset_m) + r[i] + reach);
+      if (collect && !(ov + reach + slack <= 0.0)) list.near.push_back(static_cast<int>(i));
+    }
+    list.valid = collect;
+    list.build = builds_;
+    list.n = pl.n;
+    list.offset_m = pl.offset_m;
   }
   for (std::size_t c = 0; c < capsules_.size(); ++c) {
     const Capsule& cp = capsules_[c];
@@ -580,6 +624,7 @@ void Engine::step() {
     }
   }
   if (!listed || moved_past_skin(lo, hi)) build_neighbours();
+  else note_drift(lo, hi);
   compute_forces();
   for (std::size_t i = 0; i < n; ++i) {
     const double a = h * inv_m[i], b = h * inv_i[i];

@@ -111,11 +111,12 @@ class Engine {
  private:
   void compute_forces();
   void build_neighbours();
-  bool needs_rebuild() const;
+  bool needs_rebuild();  // also notes the drift when the list stays
   bool have_list() const { return nb_off_.size() == r.size() + 1 && x0_.size() == r.size(); }
   /// Whether displacements since the build, ranging over [lo, hi] per axis (m), call for a
   /// rebuild.
   bool moved_past_skin(const double lo[3], const double hi[3]) const;
+  void note_drift(const double lo[3], const double hi[3]);
   void wall_contact(std::size_t i, std::size_t obj, Vec3 n, double overlap, double r_eff,
                     Vec3 wall_vel, const PairLaw& law, double cohesion_area_m2);
 
@@ -143,6 +144,17 @@ class Engine {
   std::vector<Plane> planes_;
   std::vector<Capsule> capsules_;
   std::vector<double> wall_shear_;  // 3 per particle per wall object
+  double drift_m_ = 0.0;  // largest displacement component since the last build, m
+  // Per plane: the particles (ascending) that may reach it, as of neighbour build `build` and
+  // the plane at n, offset_m.
+  struct PlaneList {
+    bool valid = false;
+    std::size_t build = 0;
+    Vec3 n{};
+    double offset_m = 0.0;
+    std::vector<int> near;
+  };
+  std::vector<PlaneList> plane_lists_;
   std::vector<Vec3> obj_force_;
 
   std::vector<int> b_i_, b_j_, b_zone_;
