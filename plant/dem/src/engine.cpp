@@ -277,30 +277,49 @@ void Engine::build_neighbours() {
     bin_order_[static_cast<std::size_t>(tmp_[static_cast<std::size_t>(bin_of_[i])]++)] =
         static_cast<int>(i);
 
+  // Positions and radii in bin order (x, y, z, r per slot): the stencil walk then reads
+  // memory in sequence.
+  bin_xyzr_.resize(4 * n);
+  for (std::size_t s = 0; s < n; ++s) {
+    const auto j = static_cast<std::size_t>(bin_order_[s]);
+    bin_xyzr_[4 * s] = x[j];
+    bin_xyzr_[4 * s + 1] = y[j];
+    bin_xyzr_[4 * s + 2] = z[j];
+    bin_xyzr_[4 * s + 3] = r[j];
+  }
+
   std::swap(nb_off_, nb_off_old_);
   std::swap(nb_j_, nb_j_old_);
   std::swap(shear_, shear_old_);
   const bool have_old = nb_off_old_.size() == n + 1;
   nb_off_.assign(n + 1, 0);
   nb_j_.clear();
+  tmp_.resize(n);  // one particle's candidates: at most all the others
+  const double* __restrict slot = bin_xyzr_.data();
+  const int* __restrict order = bin_order_.data();
+  const int* __restrict start = bin_start_.data();
+  int* __restrict cand = tmp_.data();
   for (std::size_t i = 0; i < n; ++i) {
     const int cx = coord(x[i], 0), cy = coord(y[i], 1), cz = coord(z[i], 2);
-    tmp_.clear();
+    const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
+    const int ii = static_cast<int>(i);
+    std::size_t c = 0;
     for (int kz = std::max(cz - 1, 0); kz <= std::min(cz + 1, dim[2] - 1); ++kz)
       for (int ky = std::max(cy - 1, 0); ky <= std::min(cy + 1, dim[1] - 1); ++ky)
         for (int kx = std::max(cx - 1, 0); kx <= std::min(cx + 1, dim[0] - 1); ++kx) {
           const int b = (kz * dim[1] + ky) * dim[0] + kx;
-          for (int s = bin_start_[b]; s < bin_start_[b + 1]; ++s) {
-            const int j = bin_order_[static_cast<std::size_t>(s)];
-            if (j <= static_cast<int>(i)) continue;
-            const auto uj = static_cast<std::size_t>(j);
-            const double dx = x[i] - x[uj], dy = y[i] - y[uj], dz = z[i] - z[uj];
-            const double rc = r[i] + r[uj] + skin_;
-            if (dx * dx + dy * dy + dz * dz < rc * rc) tmp_.push_back(j);
+          for (int s = start[b]; s < start[b + 1]; ++s) {
+            // Branch-free: whether j > i and whether it is in reach are both hard to predict.
+            const double* q = slot + 4 * s;
+            const double dx = xi - q[0], dy = yi - q[1], dz = zi - q[2];
+            const double rc = ri + q[3] + skin_;
+            const int j = order[s];
+            cand[c] = j;
+            c += static_cast<std::size_t>((j > ii) & (dx * dx + dy * dy + dz * dz < rc * rc));
           }
         }
-    std::sort(tmp_.begin(), tmp_.end());  // list order independent of the binning
-    nb_j_.insert(nb_j_.end(), tmp_.begin(), tmp_.end());
+    std::sort(cand, cand + c);  // list order independent of the binning
+    nb_j_.insert(nb_j_.end(), cand, cand + c);
     nb_off_[i + 1] = nb_j_.size();
   }
   // Carry the tangential history over: both lists are sorted by (i, j).
@@ -667,7 +686,7 @@ std::size_t Engine::bytes_allocated() const {
   std::size_t b = 0;
   for (const auto* v : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
                         &r, &m, &weight_, &inv_m, &inv_i, &shear_, &shear_old_, &pair_fn_, &pair_ov_, &pair_reff_, &pair_damp_, &x0_,
-                        &y0_, &z0_, &wall_shear_, &b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_,
+                        &y0_, &z0_, &bin_xyzr_, &wall_shear_, &b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_,
                         &b_len0_, &b_sig_, &b_tau_, &b_us_})
     b += v->capacity() * sizeof(double);
   for (const auto* v : {&nb_j_, &nb_j_old_, &bin_of_, &bin_start_, &bin_order_, &tmp_, &b_i_,

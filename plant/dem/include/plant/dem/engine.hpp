@@ -139,6 +139,7 @@ class Engine {
   std::vector<double> pair_reff_, pair_damp_;  // per listed pair: R*, normal damping prefactor
   std::vector<double> x0_, y0_, z0_;       // positions at the last build
   std::vector<int> bin_of_, bin_start_, bin_order_, tmp_;
+  std::vector<double> bin_xyzr_;  // x, y, z, r per bin slot, m
   std::size_t builds_ = 0;
 
   std::vector<Plane> planes_;
