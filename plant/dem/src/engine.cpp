@@ -305,19 +305,21 @@ void Engine::build_neighbours() {
     const int ii = static_cast<int>(i);
     std::size_t c = 0;
     for (int kz = std::max(cz - 1, 0); kz <= std::min(cz + 1, dim[2] - 1); ++kz)
-      for (int ky = std::max(cy - 1, 0); ky <= std::min(cy + 1, dim[1] - 1); ++ky)
-        for (int kx = std::max(cx - 1, 0); kx <= std::min(cx + 1, dim[0] - 1); ++kx) {
-          const int b = (kz * dim[1] + ky) * dim[0] + kx;
-          for (int s = start[b]; s < start[b + 1]; ++s) {
-            // Branch-free: whether j > i and whether it is in reach are both hard to predict.
-            const double* q = slot + 4 * s;
-            const double dx = xi - q[0], dy = yi - q[1], dz = zi - q[2];
-            const double rc = ri + q[3] + skin_;
-            const int j = order[s];
-            cand[c] = j;
-            c += static_cast<std::size_t>((j > ii) & (dx * dx + dy * dy + dz * dz < rc * rc));
-          }
+      for (int ky = std::max(cy - 1, 0); ky <= std::min(cy + 1, dim[1] - 1); ++ky) {
+        // The up to three bins along x of one row are adjacent slots.
+        const int row = (kz * dim[1] + ky) * dim[0];
+        const int s0 = start[row + std::max(cx - 1, 0)];
+        const int s1 = start[row + std::min(cx + 1, dim[0] - 1) + 1];
+        for (int s = s0; s < s1; ++s) {
+          // Branch-free: whether j > i and whether it is in reach are both hard to predict.
+          const double* q = slot + 4 * s;
+          const double dx = xi - q[0], dy = yi - q[1], dz = zi - q[2];
+          const double rc = ri + q[3] + skin_;
+          const int j = order[s];
+          cand[c] = j;
+          c += static_cast<std::size_t>((j > ii) & (dx * dx + dy * dy + dz * dz < rc * rc));
         }
+      }
     std::sort(cand, cand + c);  // list order independent of the binning
     nb_j_.insert(nb_j_.end(), cand, cand + c);
     nb_off_[i + 1] = nb_j_.size();
