@@ -4,3 +4,4 @@ add_library(rowfeed_dem STATIC ${DEM_SOURCES})
 target_include_directories(rowfeed_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(rowfeed_dem PUBLIC rowfeed_plant nlohmann_json::nlohmann_json
   PRIVATE rowfeed_hal Threads::Threads)
+target_compile_options(rowfeed_dem PRIVATE -O3)
