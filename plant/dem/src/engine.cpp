@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace rowfeed::plant::dem {
@@ -104,6 +105,7 @@ void Engine::set_particles(const std::vector<double>& px, const std::vector<doub
   primed_ = false;
   b_i_.clear(); b_j_.clear(); b_zone_.clear(); b_kn_.clear(); b_ks_.clear(); b_gn_.clear();
   b_gs_.clear(); b_area_.clear(); b_len0_.clear(); b_sig_.clear(); b_tau_.clear();
+  b_fn_safe_.clear(); b_fs2_safe_.clear();
   b_us_.clear(); b_alive_.clear();
   bonds_broken_ = 0;
 }
@@ -130,11 +132,14 @@ void Engine::keep_particles(const std::vector<char>& keep) {
     b_i_[nb] = i; b_j_[nb] = j; b_zone_[nb] = b_zone_[b]; b_kn_[nb] = b_kn_[b]; b_ks_[nb] = b_ks_[b];
     b_gn_[nb] = b_gn_[b]; b_gs_[nb] = b_gs_[b]; b_area_[nb] = b_area_[b]; b_len0_[nb] = b_len0_[b];
     b_sig_[nb] = b_sig_[b]; b_tau_[nb] = b_tau_[b]; b_alive_[nb] = b_alive_[b];
+    b_fn_safe_[nb] = b_fn_safe_[b]; b_fs2_safe_[nb] = b_fs2_safe_[b];
     for (int c = 0; c < 3; ++c) b_us_[3 * nb + c] = b_us_[3 * b + c];
     ++nb;
   }
   for (auto* v : {&b_i_, &b_j_, &b_zone_}) v->resize(nb);
-  for (auto* v : {&b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_, &b_len0_, &b_sig_, &b_tau_}) v->resize(nb);
+  for (auto* v : {&b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_, &b_len0_, &b_sig_, &b_tau_,
+                  &b_fn_safe_, &b_fs2_safe_})
+    v->resize(nb);
   b_us_.resize(3 * nb);
   b_alive_.resize(nb);
   wall_shear_.assign(3 * k * (planes_.size() + capsules_.size()), 0.0);
@@ -195,6 +200,19 @@ void Engine::add_bond(int i, int j, double tensile_pa, double shear_pa, int zone
   b_len0_.push_back(len);
   b_sig_.push_back(tensile_pa);
   b_tau_.push_back(shear_pa);
+  // Division and sqrt round monotonically and area > 0, so below these bounds the stress tests
+  // in compute_forces() cannot pass and need not be evaluated; each bound is checked here with
+  // the very operations of the test, and an unusable one (-inf) keeps the full test.
+  const double inf = std::numeric_limits<double>::infinity();
+  const double shrink = 1.0 - 1e-12;
+  double fn_safe = tensile_pa * area * shrink;
+  if (!(area > 0.0) || !(fn_safe / area <= tensile_pa)) fn_safe = -inf;
+  const double fs_safe = shear_pa * area * shrink;
+  double fs2_safe = fs_safe * fs_safe;
+  if (!(area > 0.0) || !(fs_safe >= 0.0) || !(std::sqrt(fs2_safe) / area <= shear_pa))
+    fs2_safe = -inf;
+  b_fn_safe_.push_back(fn_safe);
+  b_fs2_safe_.push_back(fs2_safe);
   b_us_.insert(b_us_.end(), {0.0, 0.0, 0.0});
   b_alive_.push_back(1);
 }
@@ -522,7 +540,9 @@ void Engine::compute_forces() {
     const double fn_el = b_kn_[b] * stretch;
     const Vec3 fs_el = -b_ks_[b] * us;
     const double a = b_area_[b];
-    if (fn_el / a > b_sig_[b] || std::sqrt(dot(fs_el, fs_el)) / a > b_tau_[b]) {
+    const double fs2 = dot(fs_el, fs_el);
+    if ((fn_el > b_fn_safe_[b] && fn_el / a > b_sig_[b]) ||
+        (fs2 > b_fs2_safe_[b] && std::sqrt(fs2) / a > b_tau_[b])) {
       b_alive_[b] = 0;
       ++bonds_broken_;
       continue;
@@ -689,7 +709,7 @@ std::size_t Engine::bytes_allocated() const {
   for (const auto* v : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
                         &r, &m, &weight_, &inv_m, &inv_i, &shear_, &shear_old_, &pair_fn_, &pair_ov_, &pair_reff_, &pair_damp_, &x0_,
                         &y0_, &z0_, &bin_xyzr_, &wall_shear_, &b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_,
-                        &b_len0_, &b_sig_, &b_tau_, &b_us_})
+                        &b_len0_, &b_sig_, &b_tau_, &b_fn_safe_, &b_fs2_safe_, &b_us_})
     b += v->capacity() * sizeof(double);
   for (const auto* v : {&nb_j_, &nb_j_old_, &bin_of_, &bin_start_, &bin_order_, &tmp_, &b_i_,
                         &b_j_, &b_zone_})

@@ -160,6 +160,8 @@ class Engine {
 
   std::vector<int> b_i_, b_j_, b_zone_;
   std::vector<double> b_kn_, b_ks_, b_gn_, b_gs_, b_area_, b_len0_, b_sig_, b_tau_, b_us_;
+  // Per bond: normal force (N) and squared shear force (N^2) at or below which it cannot break.
+  std::vector<double> b_fn_safe_, b_fs2_safe_;
   std::vector<char> b_alive_;
   std::size_t bonds_broken_ = 0;
 };
