@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace rowfeed::plant::dem {
@@ -10,6 +11,9 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 // 2 sqrt(5/6): LIGGGHTS `hertz` damping prefactor (Tsuji-type, exact restitution).
 const double kDampPre = 2.0 * std::sqrt(5.0 / 6.0);
+// A plane's list of near particles holds while no particle has drifted further than this many
+// skins since the neighbour build.
+constexpr double kListDrift = 0.5;
 
 inline Vec3 load(const std::vector<double>& v, std::size_t k) {
   return {v[3 * k], v[3 * k + 1], v[3 * k + 2]};
@@ -66,6 +70,7 @@ Engine::Engine(const DemParams& params, double dt_s)
 
 void Engine::set_particles(const std::vector<double>& px, const std::vector<double>& py,
                            const std::vector<double>& pz, const std::vector<double>& pr) {
+  plane_lists_.clear();
   const std::size_t n = pr.size();
   x = px;
   y = py;
@@ -101,11 +106,13 @@ void Engine::set_particles(const std::vector<double>& px, const std::vector<doub
   primed_ = false;
   b_i_.clear(); b_j_.clear(); b_zone_.clear(); b_kn_.clear(); b_ks_.clear(); b_gn_.clear();
   b_gs_.clear(); b_area_.clear(); b_len0_.clear(); b_sig_.clear(); b_tau_.clear();
+  b_fn_safe_.clear(); b_fs2_safe_.clear();
   b_us_.clear(); b_alive_.clear();
   bonds_broken_ = 0;
 }
 
 void Engine::keep_particles(const std::vector<char>& keep) {
+  plane_lists_.clear();
   std::vector<int> new_index(r.size(), -1);
   std::size_t k = 0;
   for (std::size_t i = 0; i < r.size(); ++i) {
@@ -126,11 +133,14 @@ void Engine::keep_particles(const std::vector<char>& keep) {
     b_i_[nb] = i; b_j_[nb] = j; b_zone_[nb] = b_zone_[b]; b_kn_[nb] = b_kn_[b]; b_ks_[nb] = b_ks_[b];
     b_gn_[nb] = b_gn_[b]; b_gs_[nb] = b_gs_[b]; b_area_[nb] = b_area_[b]; b_len0_[nb] = b_len0_[b];
     b_sig_[nb] = b_sig_[b]; b_tau_[nb] = b_tau_[b]; b_alive_[nb] = b_alive_[b];
+    b_fn_safe_[nb] = b_fn_safe_[b]; b_fs2_safe_[nb] = b_fs2_safe_[b];
     for (int c = 0; c < 3; ++c) b_us_[3 * nb + c] = b_us_[3 * b + c];
     ++nb;
   }
   for (auto* v : {&b_i_, &b_j_, &b_zone_}) v->resize(nb);
-  for (auto* v : {&b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_, &b_len0_, &b_sig_, &b_tau_}) v->resize(nb);
+  for (auto* v : {&b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_, &b_len0_, &b_sig_, &b_tau_,
+                  &b_fn_safe_, &b_fs2_safe_})
+    v->resize(nb);
   b_us_.resize(3 * nb);
   b_alive_.resize(nb);
   wall_shear_.assign(3 * k * (planes_.size() + capsules_.size()), 0.0);
@@ -141,6 +151,7 @@ void Engine::keep_particles(const std::vector<char>& keep) {
 }
 
 void Engine::set_cell(const CellGeometry& cell) {
+  plane_lists_.clear();
   planes_.clear();
   const double h = cell.depth_mm * 1e-3;
   const double b = 0.5 * cell.bottom_mm * 1e-3, t = 0.5 * cell.top_mm * 1e-3;
@@ -156,6 +167,7 @@ void Engine::set_cell(const CellGeometry& cell) {
 }
 
 int Engine::add_plane(const Plane& p) {
+  plane_lists_.clear();
   // Wall history is indexed planes first, then capsules: keep it consistent.
   planes_.push_back(p);
   wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
@@ -163,6 +175,7 @@ int Engine::add_plane(const Plane& p) {
 }
 
 int Engine::add_capsule(const Capsule& c) {
+  plane_lists_.clear();
   capsules_.push_back(c);
   wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
   return static_cast<int>(capsules_.size()) - 1;
@@ -188,16 +201,25 @@ void Engine::add_bond(int i, int j, double tensile_pa, double shear_pa, int zone
   b_len0_.push_back(len);
   b_sig_.push_back(tensile_pa);
   b_tau_.push_back(shear_pa);
+  // Division and sqrt round monotonically and area > 0, so below these bounds the stress tests
+  // in compute_forces() cannot pass and need not be evaluated; each bound is checked here with
+  // the very operations of the test, and an unusable one (-inf) keeps the full test.
+  const double inf = std::numeric_limits<double>::infinity();
+  const double shrink = 1.0 - 1e-12;
+  double fn_safe = tensile_pa * area * shrink;
+  if (!(area > 0.0) || !(fn_safe / area <= tensile_pa)) fn_safe = -inf;
+  const double fs_safe = shear_pa * area * shrink;
+  double fs2_safe = fs_safe * fs_safe;
+  if (!(area > 0.0) || !(fs_safe >= 0.0) || !(std::sqrt(fs2_safe) / area <= shear_pa))
+    fs2_safe = -inf;
+  b_fn_safe_.push_back(fn_safe);
+  b_fs2_safe_.push_back(fs2_safe);
   b_us_.insert(b_us_.end(), {0.0, 0.0, 0.0});
   b_alive_.push_back(1);
 }
 
-bool Engine::needs_rebuild() const {
-  if (nb_off_.size() != r.size() + 1 || x0_.size() != r.size()) return true;
-  // The half list stays valid while no pair has closed in by more than the skin. Measuring
-  // displacements from a common translation c (the midrange) keeps that bound, |d_i - d_j|
-  // <= |d_i - c| + |d_j - c| <= skin, and spares the rebuilds a rigidly lifted plug would
-  // otherwise cost every skin/2 of travel. Walls and needles are not in the list.
+bool Engine::needs_rebuild() {
+  if (!have_list()) return true;
   const std::size_t n = r.size();
   double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
   for (std::size_t i = 0; i < n; ++i) {
@@ -207,8 +229,25 @@ bool Engine::needs_rebuild() const {
       hi[a] = std::max(hi[a], d[a]);
     }
   }
+  if (moved_past_skin(lo, hi)) return true;
+  note_drift(lo, hi);
+  return false;
+}
+
+bool Engine::moved_past_skin(const double lo[3], const double hi[3]) const {
+  // The half list stays valid while no pair has closed in by more than the skin. Measuring
+  // displacements from a common translation c (the midrange) keeps that bound, |d_i - d_j|
+  // <= |d_i - c| + |d_j - c| <= skin, and spares the rebuilds a rigidly lifted plug would
+  // otherwise cost every skin/2 of travel. Walls and needles are not in the list.
   const double cx = 0.5 * (lo[0] + hi[0]), cy = 0.5 * (lo[1] + hi[1]), cz = 0.5 * (lo[2] + hi[2]);
   const double lim = 0.25 * skin_ * skin_;  // (skin/2)^2
+  // Rounding is monotone, so no particle's |d - c| on an axis exceeds the larger of hi - c and
+  // c - lo as computed: when that corner passes, every particle passes (the usual case at
+  // rest) and the loop below would say the same. A NaN or inf bound falls through to it.
+  const double ex = std::max(hi[0] - cx, cx - lo[0]), ey = std::max(hi[1] - cy, cy - lo[1]),
+               ez = std::max(hi[2] - cz, cz - lo[2]);
+  if (ex * ex + ey * ey + ez * ez <= lim) return false;
+  const std::size_t n = r.size();
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = x[i] - x0_[i] - cx, dy = y[i] - y0_[i] - cy, dz = z[i] - z0_[i] - cz;
     if (dx * dx + dy * dy + dz * dz > lim) return true;
@@ -216,8 +255,14 @@ bool Engine::needs_rebuild() const {
   return false;
 }
 
+void Engine::note_drift(const double lo[3], const double hi[3]) {
+  drift_m_ = 0.0;
+  for (int a = 0; a < 3; ++a) drift_m_ = std::max({drift_m_, -lo[a], hi[a]});
+}
+
 void Engine::build_neighbours() {
   ++builds_;
+  drift_m_ = 0.0;
   const std::size_t n = r.size();
   double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
   for (std::size_t i = 0; i < n; ++i) {
@@ -251,30 +296,51 @@ void Engine::build_neighbours() {
     bin_order_[static_cast<std::size_t>(tmp_[static_cast<std::size_t>(bin_of_[i])]++)] =
         static_cast<int>(i);
 
+  // Positions and radii in bin order (x, y, z, r per slot): the stencil walk then reads
+  // memory in sequence.
+  bin_xyzr_.resize(4 * n);
+  for (std::size_t s = 0; s < n; ++s) {
+    const auto j = static_cast<std::size_t>(bin_order_[s]);
+    bin_xyzr_[4 * s] = x[j];
+    bin_xyzr_[4 * s + 1] = y[j];
+    bin_xyzr_[4 * s + 2] = z[j];
+    bin_xyzr_[4 * s + 3] = r[j];
+  }
+
   std::swap(nb_off_, nb_off_old_);
   std::swap(nb_j_, nb_j_old_);
   std::swap(shear_, shear_old_);
   const bool have_old = nb_off_old_.size() == n + 1;
   nb_off_.assign(n + 1, 0);
   nb_j_.clear();
+  tmp_.resize(n);  // one particle's candidates: at most all the others
+  const double* __restrict slot = bin_xyzr_.data();
+  const int* __restrict order = bin_order_.data();
+  const int* __restrict start = bin_start_.data();
+  int* __restrict cand = tmp_.data();
   for (std::size_t i = 0; i < n; ++i) {
     const int cx = coord(x[i], 0), cy = coord(y[i], 1), cz = coord(z[i], 2);
-    tmp_.clear();
+    const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
+    const int ii = static_cast<int>(i);
+    std::size_t c = 0;
     for (int kz = std::max(cz - 1, 0); kz <= std::min(cz + 1, dim[2] - 1); ++kz)
-      for (int ky = std::max(cy - 1, 0); ky <= std::min(cy + 1, dim[1] - 1); ++ky)
-        for (int kx = std::max(cx - 1, 0); kx <= std::min(cx + 1, dim[0] - 1); ++kx) {
-          const int b = (kz * dim[1] + ky) * dim[0] + kx;
-          for (int s = bin_start_[b]; s < bin_start_[b + 1]; ++s) {
-            const int j = bin_order_[static_cast<std::size_t>(s)];
-            if (j <= static_cast<int>(i)) continue;
-            const auto uj = static_cast<std::size_t>(j);
-            const double dx = x[i] - x[uj], dy = y[i] - y[uj], dz = z[i] - z[uj];
-            const double rc = r[i] + r[uj] + skin_;
-            if (dx * dx + dy * dy + dz * dz < rc * rc) tmp_.push_back(j);
-          }
+      for (int ky = std::max(cy - 1, 0); ky <= std::min(cy + 1, dim[1] - 1); ++ky) {
+        // The up to three bins along x of one row are adjacent slots.
+        const int row = (kz * dim[1] + ky) * dim[0];
+        const int s0 = start[row + std::max(cx - 1, 0)];
+        const int s1 = start[row + std::min(cx + 1, dim[0] - 1) + 1];
+        for (int s = s0; s < s1; ++s) {
+          // Branch-free: whether j > i and whether it is in reach are both hard to predict.
+          const double* q = slot + 4 * s;
+          const double dx = xi - q[0], dy = yi - q[1], dz = zi - q[2];
+          const double rc = ri + q[3] + skin_;
+          const int j = order[s];
+          cand[c] = j;
+          c += static_cast<std::size_t>((j > ii) & (dx * dx + dy * dy + dz * dz < rc * rc));
         }
-    std::sort(tmp_.begin(), tmp_.end());  // list order independent of the binning
-    nb_j_.insert(nb_j_.end(), tmp_.begin(), tmp_.end());
+      }
+    std::sort(cand, cand + c);  // list order independent of the binning
+    nb_j_.insert(nb_j_.end(), cand, cand + c);
     nb_off_[i + 1] = nb_j_.size();
   }
   // Carry the tangential history over: both lists are sorted by (i, j).
@@ -354,77 +420,108 @@ void Engine::wall_contact(std::size_t i, std::size_t obj, Vec3 n, double overlap
 
 void Engine::compute_forces() {
   const std::size_t n = r.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    fx[i] = 0.0;
-    fy[i] = 0.0;
-    fz[i] = -weight_[i];
-    tx[i] = ty[i] = tz[i] = 0.0;
+  // Local views: the stores into the force sums cannot alias the state, so the compiler keeps
+  // the data pointers and i's values in registers instead of reloading them every pair.
+  const double* __restrict px = x.data();
+  const double* __restrict py = y.data();
+  const double* __restrict pz = z.data();
+  const double* __restrict pvx = vx.data();
+  const double* __restrict pvy = vy.data();
+  const double* __restrict pvz = vz.data();
+  const double* __restrict pwx = wx.data();
+  const double* __restrict pwy = wy.data();
+  const double* __restrict pwz = wz.data();
+  const double* __restrict pr = r.data();
+  const double* __restrict pinv_i = inv_i.data();
+  double* __restrict pfx = fx.data();
+  double* __restrict pfy = fy.data();
+  double* __restrict pfz = fz.data();
+  double* __restrict ptx = tx.data();
+  double* __restrict pty = ty.data();
+  double* __restrict ptz = tz.data();
+  {
+    const double* __restrict w = weight_.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      pfx[i] = 0.0;
+      pfy[i] = 0.0;
+      pfz[i] = -w[i];
+      ptx[i] = pty[i] = ptz[i] = 0.0;
+    }
   }
   // Particle-particle contacts.
   const double coh = pp_.cohesion_j_m3 * cohesion_scale_;
   const double es = pp_.e_star_pa, gs = pp_.g_star_pa;
   const double damp_t_over_n = std::sqrt(4.0 * gs / es);
+  const double friction = pp_.friction, rolling = pp_.rolling_friction, dt = dt_;
+  const std::size_t* __restrict off = nb_off_.data();
+  const int* __restrict nbj = nb_j_.data();
+  const double* __restrict preff = pair_reff_.data();
+  const double* __restrict pdamp = pair_damp_.data();
+  double* __restrict psh = shear_.data();
+  double* __restrict pfn = pair_fn_.data();
+  double* __restrict pov = pair_ov_.data();
   for (std::size_t i = 0; i < n; ++i) {
-    const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
-    for (std::size_t k = nb_off_[i]; k < nb_off_[i + 1]; ++k) {
-      const auto j = static_cast<std::size_t>(nb_j_[k]);
-      const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
+    const double xi = px[i], yi = py[i], zi = pz[i], ri = pr[i];
+    for (std::size_t k = off[i]; k < off[i + 1]; ++k) {
+      const auto j = static_cast<std::size_t>(nbj[k]);
+      const double dx = xi - px[j], dy = yi - py[j], dz = zi - pz[j];
       const double d2 = dx * dx + dy * dy + dz * dz;
-      const double rs = ri + r[j];
+      const double rj = pr[j];
+      const double rs = ri + rj;
       if (d2 >= rs * rs) {
-        shear_[3 * k] = shear_[3 * k + 1] = shear_[3 * k + 2] = 0.0;
-        pair_fn_[k] = 0.0;
-        pair_ov_[k] = 0.0;
+        psh[3 * k] = psh[3 * k + 1] = psh[3 * k + 2] = 0.0;
+        pfn[k] = 0.0;
+        pov[k] = 0.0;
         continue;
       }
       const double d = std::sqrt(d2);
       const double inv_d = 1.0 / d;
       const double ov = rs - d;
       const Vec3 nv{dx * inv_d, dy * inv_d, dz * inv_d};  // from j to i
-      const double reff = pair_reff_[k];
-      const Vec3 wsum{ri * wx[i] + r[j] * wx[j], ri * wy[i] + r[j] * wy[j],
-                      ri * wz[i] + r[j] * wz[j]};
-      const Vec3 vrel = Vec3{vx[i] - vx[j], vy[i] - vy[j], vz[i] - vz[j]} - cross(wsum, nv);
+      const double reff = preff[k];
+      const Vec3 wsum{ri * pwx[i] + rj * pwx[j], ri * pwy[i] + rj * pwy[j],
+                      ri * pwz[i] + rj * pwz[j]};
+      const Vec3 vrel = Vec3{pvx[i] - pvx[j], pvy[i] - pvy[j], pvz[i] - pvz[j]} - cross(wsum, nv);
       const double vn = dot(vrel, nv);
       const Vec3 vt = vrel - vn * nv;
       const double sq = std::sqrt(reff * ov);
       const double kn = 4.0 / 3.0 * es * sq;
-      const double gn = pair_damp_[k] * std::sqrt(sq);  // -2 sqrt(5/6) beta sqrt(2 E* sq m*)
+      const double gn = pdamp[k] * std::sqrt(sq);  // -2 sqrt(5/6) beta sqrt(2 E* sq m*)
       double fn = kn * ov - gn * vn;
       if (coh > 0) {
         // SJKR: k times the area of the lens circle of two overlapping spheres.
         const double area = -kPi / 4.0 *
-                            ((d - ri - r[j]) * (d + ri - r[j]) * (d - ri + r[j]) * (d + rs)) /
-                            d2;
+                            ((d - ri - rj) * (d + ri - rj) * (d - ri + rj) * (d + rs)) / d2;
         fn -= coh * area;
       }
-      pair_fn_[k] = fn;
-      pair_ov_[k] = ov;
+      pfn[k] = fn;
+      pov[k] = ov;
       const double kt = 8.0 * gs * sq;
       const double gt = damp_t_over_n * gn;  // sqrt(8 G* / 2 E*) times the normal damping
-      Vec3 sh = rotate_into_plane(load(shear_, k), nv) + dt_ * vt;
-      const Vec3 ft = tangential_force(sh, kt, gt, vt, pp_.friction * std::fabs(fn));
-      store(shear_, k, sh);
+      Vec3 sh = rotate_into_plane(Vec3{psh[3 * k], psh[3 * k + 1], psh[3 * k + 2]}, nv) + dt * vt;
+      const Vec3 ft = tangential_force(sh, kt, gt, vt, friction * std::fabs(fn));
+      psh[3 * k] = sh.x;
+      psh[3 * k + 1] = sh.y;
+      psh[3 * k + 2] = sh.z;
       const Vec3 f = fn * nv + ft;
-      fx[i] += f.x; fy[i] += f.y; fz[i] += f.z;
-      fx[j] -= f.x; fy[j] -= f.y; fz[j] -= f.z;
+      pfx[i] += f.x; pfy[i] += f.y; pfz[i] += f.z;
+      pfx[j] -= f.x; pfy[j] -= f.y; pfz[j] -= f.z;
       const Vec3 c = cross(nv, ft);  // torque_i = -ri n x ft, torque_j = -rj n x ft
-      Vec3 ti = -ri * c, tj = -r[j] * c;
-      if (pp_.rolling_friction > 0) {
-        const Vec3 wr{wx[i] - wx[j], wy[i] - wy[j], wz[i] - wz[j]};
+      Vec3 ti = -ri * c, tj = -rj * c;
+      if (rolling > 0) {
+        const Vec3 wr{pwx[i] - pwx[j], pwy[i] - pwy[j], pwz[i] - pwz[j]};
         const double w2 = dot(wr, wr);
         if (w2 > 0) {
           const double wm = std::sqrt(w2);
-          const double ieff = 1.0 / (inv_i[i] + inv_i[j]);
-          const double tr =
-              std::min(pp_.rolling_friction * std::fabs(fn) * reff, wm * ieff / dt_);
+          const double ieff = 1.0 / (pinv_i[i] + pinv_i[j]);
+          const double tr = std::min(rolling * std::fabs(fn) * reff, wm * ieff / dt);
           const Vec3 trv = (tr / wm) * wr;
           ti = ti - trv;
           tj = tj + trv;
         }
       }
-      tx[i] += ti.x; ty[i] += ti.y; tz[i] += ti.z;
-      tx[j] += tj.x; ty[j] += tj.y; tz[j] += tj.z;
+      ptx[i] += ti.x; pty[i] += ti.y; ptz[i] += ti.z;
+      ptx[j] += tj.x; pty[j] += tj.y; ptz[j] += tj.z;
     }
   }
   // Bonds: normal and shear springs with damping; break on tensile or shear stress.
@@ -444,7 +541,9 @@ void Engine::compute_forces() {
     const double fn_el = b_kn_[b] * stretch;
     const Vec3 fs_el = -b_ks_[b] * us;
     const double a = b_area_[b];
-    if (fn_el / a > b_sig_[b] || std::sqrt(dot(fs_el, fs_el)) / a > b_tau_[b]) {
+    const double fs2 = dot(fs_el, fs_el);
+    if ((fn_el > b_fn_safe_[b] && fn_el / a > b_sig_[b]) ||
+        (fs2 > b_fs2_safe_[b] && std::sqrt(fs2) / a > b_tau_[b])) {
       b_alive_[b] = 0;
       ++bonds_broken_;
       continue;
@@ -460,20 +559,48 @@ void Engine::compute_forces() {
   }
   // Walls and needles.
   obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
+  if (plane_lists_.size() != planes_.size()) plane_lists_.assign(planes_.size(), PlaneList{});
   for (std::size_t p = 0; p < planes_.size(); ++p) {
     const Plane& pl = planes_[p];
     if (!pl.active) continue;
-    for (std::size_t i = 0; i < n; ++i) {
+    auto touch = [&](std::size_t i) {
       const double dist = pl.n.x * x[i] + pl.n.y * y[i] + pl.n.z * z[i] - pl.offset_m;
       const double ov = r[i] - dist;
       if (ov <= 0.0) {
         double* h = &wall_shear_[3 * (p * n + i)];
         if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
-        continue;
+        return ov;
       }
       const double area = ov > 0 ? kPi * (r[i] * r[i] - dist * dist) : 0.0;
       wall_contact(i, p, pl.n, ov, r[i], pl.vel_m_s, pc_, area);
+      return ov;
+    };
+    PlaneList& list = plane_lists_[p];
+    const bool same_plane = list.n.x == pl.n.x && list.n.y == pl.n.y && list.n.z == pl.n.z &&
+                            list.offset_m == pl.offset_m;
+    if (list.valid && list.build == builds_ && same_plane && drift_m_ <= kListDrift * skin_) {
+      // Only the particles that can reach the plane; the rest are apart with zero springs.
+      for (const int i : list.near) touch(static_cast<std::size_t>(i));
+      continue;
     }
+    // Every particle, as a list for the next steps: one not near now stays apart while the
+    // plane holds still and no particle has drifted more than kListDrift skins since the
+    // build (a component of n.(x_t - x_now) is at most |n|_1 (drift_m_ + kListDrift skin)).
+    // The slack covers rounding in dist, far below the skin.
+    const bool collect = drift_m_ <= kListDrift * skin_;
+    const double n1 = std::fabs(pl.n.x) + std::fabs(pl.n.y) + std::fabs(pl.n.z);
+    const double reach = n1 * (drift_m_ + kListDrift * skin_);
+    list.near.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double ov = touch(i);
+      const double slack = 1e-12 * (n1 * (std::fabs(x[i]) + std::fabs(y[i]) + std::fabs(z[i])) +
+                                    std::fabs(pl.offset_m) + r[i] + reach);
+      if (collect && !(ov + reach + slack <= 0.0)) list.near.push_back(static_cast<int>(i));
+    }
+    list.valid = collect;
+    list.build = builds_;
+    list.n = pl.n;
+    list.offset_m = pl.offset_m;
   }
   for (std::size_t c = 0; c < capsules_.size(); ++c) {
     const Capsule& cp = capsules_[c];
@@ -522,13 +649,24 @@ void Engine::step() {
     primed_ = true;
   }
   const double h = 0.5 * dt_;
+  // Kick, drift, and the displacement range needs_rebuild() would take, in one pass.
+  const bool listed = have_list();
+  double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
   for (std::size_t i = 0; i < n; ++i) {
     const double a = h * inv_m[i], b = h * inv_i[i];
     vx[i] += a * fx[i]; vy[i] += a * fy[i]; vz[i] += a * fz[i];
     wx[i] += b * tx[i]; wy[i] += b * ty[i]; wz[i] += b * tz[i];
     x[i] += dt_ * vx[i]; y[i] += dt_ * vy[i]; z[i] += dt_ * vz[i];
+    if (listed) {
+      const double d[3] = {x[i] - x0_[i], y[i] - y0_[i], z[i] - z0_[i]};
+      for (int c = 0; c < 3; ++c) {
+        lo[c] = std::min(lo[c], d[c]);
+        hi[c] = std::max(hi[c], d[c]);
+      }
+    }
   }
-  if (needs_rebuild()) build_neighbours();
+  if (!listed || moved_past_skin(lo, hi)) build_neighbours();
+  else note_drift(lo, hi);
   compute_forces();
   for (std::size_t i = 0; i < n; ++i) {
     const double a = h * inv_m[i], b = h * inv_i[i];
@@ -571,8 +709,8 @@ std::size_t Engine::bytes_allocated() const {
   std::size_t b = 0;
   for (const auto* v : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
                         &r, &m, &weight_, &inv_m, &inv_i, &shear_, &shear_old_, &pair_fn_, &pair_ov_, &pair_reff_, &pair_damp_, &x0_,
-                        &y0_, &z0_, &wall_shear_, &b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_,
-                        &b_len0_, &b_sig_, &b_tau_, &b_us_})
+                        &y0_, &z0_, &bin_xyzr_, &wall_shear_, &b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_,
+                        &b_len0_, &b_sig_, &b_tau_, &b_fn_safe_, &b_fs2_safe_, &b_us_})
     b += v->capacity() * sizeof(double);
   for (const auto* v : {&nb_j_, &nb_j_old_, &bin_of_, &bin_start_, &bin_order_, &tmp_, &b_i_,
                         &b_j_, &b_zone_})

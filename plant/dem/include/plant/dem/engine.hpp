@@ -112,7 +112,12 @@ class Engine {
  private:
   void compute_forces();
   void build_neighbours();
-  bool needs_rebuild() const;
+  bool needs_rebuild();  // also notes the drift when the list stays
+  bool have_list() const { return nb_off_.size() == r.size() + 1 && x0_.size() == r.size(); }
+  /// Whether displacements since the build, ranging over [lo, hi] per axis (m), call for a
+  /// rebuild.
+  bool moved_past_skin(const double lo[3], const double hi[3]) const;
+  void note_drift(const double lo[3], const double hi[3]);
   void wall_contact(std::size_t i, std::size_t obj, Vec3 n, double overlap, double r_eff,
                     Vec3 wall_vel, const PairLaw& law, double cohesion_area_m2);
 
@@ -135,15 +140,29 @@ class Engine {
   std::vector<double> pair_reff_, pair_damp_;  // per listed pair: R*, normal damping prefactor
   std::vector<double> x0_, y0_, z0_;       // positions at the last build
   std::vector<int> bin_of_, bin_start_, bin_order_, tmp_;
+  std::vector<double> bin_xyzr_;  // x, y, z, r per bin slot, m
   std::size_t builds_ = 0;
 
   std::vector<Plane> planes_;
   std::vector<Capsule> capsules_;
   std::vector<double> wall_shear_;  // 3 per particle per wall object
+  double drift_m_ = 0.0;  // largest displacement component since the last build, m
+  // Per plane: the particles (ascending) that may reach it, as of neighbour build `build` and
+  // the plane at n, offset_m.
+  struct PlaneList {
+    bool valid = false;
+    std::size_t build = 0;
+    Vec3 n{};
+    double offset_m = 0.0;
+    std::vector<int> near;
+  };
+  std::vector<PlaneList> plane_lists_;
   std::vector<Vec3> obj_force_;
 
   std::vector<int> b_i_, b_j_, b_zone_;
   std::vector<double> b_kn_, b_ks_, b_gn_, b_gs_, b_area_, b_len0_, b_sig_, b_tau_, b_us_;
+  // Per bond: normal force (N) and squared shear force (N^2) at or below which it cannot break.
+  std::vector<double> b_fn_safe_, b_fs2_safe_;
   std::vector<char> b_alive_;
   std::size_t bonds_broken_ = 0;
 };
