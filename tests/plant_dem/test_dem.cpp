@@ -209,10 +209,13 @@ TEST_CASE("drop phase: withdrawn needles release a whole plug, needles that glue
   const PickResult a = run_pick(bonded, short_pick(30.0));
   REQUIRE(a.lifted);
   // The 30 mm lift leaves the plug's bottom in the cell: it is lifted on until clear of the
-  // rim (44 + 3 mm), then brought to rest; the whole plug rises with the needles, once.
+  // rim (44 + 3 mm), then brought to rest; the plug rises with the needles, once (a lift
+  // counted twice would give 2x). Out of the cell the squeezed plug rides a few mm up the
+  // needles, which lean outward going up: 260 coarse particles rose 5.4 mm more (14 Dec).
   CHECK(a.lift_mm > 47.0);
   CHECK(a.lift_mm < 52.0);
-  CHECK(a.plug_rise_mm == Approx(a.lift_mm).epsilon(0.08));
+  CHECK(a.plug_rise_mm > 0.85 * a.lift_mm);
+  CHECK(a.plug_rise_mm < 1.2 * a.lift_mm);
   REQUIRE(a.drop_simulated);
   CHECK(a.released);
   // It leaves while the needles withdraw (0.1 s), falling at most from rest since then.

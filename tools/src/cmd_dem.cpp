@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -28,8 +29,8 @@ double seconds_since(Clock::time_point t0) {
 }
 
 struct DemOptions {
-  double depth_mm = -1.0;
-  double clamp_start_mm = -1.0;
+  std::optional<double> depth_mm;
+  std::optional<double> clamp_start_mm;  ///< negative: the needles start closing above the plug
   double speed_mm_s = 280.0;
   double moisture_pct = 40.0;
   double root_binding = 1.0;
@@ -155,9 +156,9 @@ void run_dem(const DemOptions& o) {
   dem::DemParams params = load_params(o);
   const dem::CellGeometry cell = dem::CellGeometry::for_tray(o.tray);
   if (o.compress_mm <= 0) {  // refuse bad pick input before paying for the filling
-    if (o.depth_mm < 0 || o.clamp_start_mm < 0)
+    if (!o.depth_mm || !o.clamp_start_mm)
       throw hal::ConfigError("dem: --depth and --clamp-start are required (mm)");
-    (void)dem::seed000_path(o.depth_mm, o.clamp_start_mm, o.speed_mm_s);
+    (void)dem::seed000_path(*o.depth_mm, *o.clamp_start_mm, o.speed_mm_s);
   }
   dem::PackingCache cache(o.cache_dir.empty() ? dem::default_packing_cache_dir() : o.cache_dir);
   auto t0 = Clock::now();
@@ -188,9 +189,9 @@ void run_dem(const DemOptions& o) {
     if (!o.json_path.empty()) write_json(o.json_path, {{"compression", j}});
     return;
   }
-  if (o.depth_mm < 0 || o.clamp_start_mm < 0)
+  if (!o.depth_mm || !o.clamp_start_mm)
     throw hal::ConfigError("dem: --depth and --clamp-start are required (mm)");
-  plant::PickConditions c = dem::seed000_conditions(o.tray, o.depth_mm, o.clamp_start_mm, o.speed_mm_s);
+  plant::PickConditions c = dem::seed000_conditions(o.tray, *o.depth_mm, *o.clamp_start_mm, o.speed_mm_s);
   if (!o.vtk_dir.empty()) {
     create_vtk_dir(o.vtk_dir);
     setup.vtk_dir = o.vtk_dir;

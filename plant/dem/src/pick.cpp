@@ -186,6 +186,8 @@ template <class AfterStep>
 DropResult drop_phase(Engine& e, const DemParams& p, Pose q, double open_gap_mm, double top_mm,
                       Vec3 (&a)[4], AfterStep&& after_step) {
   for (int k = 0; k < 5; ++k) e.plane(k).active = false;
+  // The roots' adhesion was to the cell wall; the finger base only pushes.
+  e.set_plane_adhesion(p.particle_cell.cohesion_j_m3, p.particle_cell.pull_off_n);
   double z_top = -1e30;
   for (std::size_t i = 0; i < e.size(); ++i) z_top = std::max(z_top, e.z[i] + e.r[i]);
   e.add_plane(Plane{{0, 0, -1}, -z_top, {}, true});
@@ -343,12 +345,8 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
   res.dt_s = dt;
   res.rayleigh_time_s = rayleigh_time_s(pk.r_min_mm * 1e-3, p.particle) * std::sqrt(p.inertia_scale);
   res.root_bonds_total = static_cast<int>(e.bonds_total());
-  double z0 = 0.0, mass = 0.0;
-  for (std::size_t i = 0; i < e.size(); ++i) {
-    z0 += e.mass_kg(i) * e.z[i];
-    mass += e.mass_kg(i);
-  }
-  z0 /= std::max(mass, 1e-30);
+  double mass = 0.0;
+  for (std::size_t i = 0; i < e.size(); ++i) mass += e.mass_kg(i);
 
   std::size_t cursor = 0;
   Vec3 a[4], b[4];
@@ -439,11 +437,11 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
       if (uf.find(static_cast<int>(i)) == best &&
           (e.z[i] - pk.z_mm[i] * 1e-3) * 1e3 >= 0.5 * lift_final) {
         cm += e.mass_kg(i);
-        cz += e.mass_kg(i) * e.z[i];
+        cz += e.mass_kg(i) * (e.z[i] - pk.z_mm[i] * 1e-3);  // its own rise
         cvz += e.mass_kg(i) * e.vz[i];
       }
   const double frac = cm / std::max(mass, 1e-30);
-  const double rise_mm = cm > 0 ? (cz / cm - z0) * 1e3 : 0.0;
+  const double rise_mm = cm > 0 ? cz / cm * 1e3 : 0.0;
   res.mass_lost_fraction = 1.0 - frac;
   res.lift_mm = lift_final;
   res.plug_rise_mm = rise_mm;

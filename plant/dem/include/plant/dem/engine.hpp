@@ -78,6 +78,11 @@ class Engine {
 
   /// SJKR k multiplier for particle-particle contacts (moisture).
   void set_cohesion_scale(double s) { cohesion_scale_ = s; }
+  /// Adhesion of particle-plane contacts (SJKR k J/m^3, constant pull-off N), all planes.
+  void set_plane_adhesion(double cohesion_j_m3, double pull_off_n) {
+    pc_.cohesion_j_m3 = cohesion_j_m3;
+    pc_.pull_off_n = pull_off_n;
+  }
 
   /// A bond between i and j at their present distance; strengths in Pa; zone = root zone id.
   void add_bond(int i, int j, double tensile_pa, double shear_pa, int zone);

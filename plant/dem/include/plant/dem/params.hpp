@@ -75,17 +75,21 @@ struct DemParams {
   double bond_radius_factor = 0.8;      ///< bond radius / min(ri, rj)
   double bond_modulus_pa = 1.0e6;       ///< normal stiffness per area times length (kn = E A / L)
   double bond_shear_ratio = 0.4;        ///< ks / kn
-  // Calibrated (docs/dem.md): 6x the plug cohesion 21.7 kPa of seed 000 §2, because a bond
-  // carries a neighbourhood of the cross-section through its small area.
-  double bond_tensile_pa = 130e3;      ///< nominal tensile strength
-  double bond_shear_pa = 130e3;
+  // Calibrated (docs/dem.md): about 9x the plug cohesion 21.7 kPa of seed 000 §2, because a
+  // bond carries a neighbourhood of the cross-section through its small area; chosen so that
+  // the machine's own deep, converging grip (seed 001's claw) does not tear whole plugs.
+  double bond_tensile_pa = 200e3;      ///< nominal tensile strength
+  double bond_shear_pa = 200e3;
   double bond_damping_ratio = 0.3;      ///< of critical, against undamped bond ringing
-  /// Roots stuck to the cell wall: SJKR k (J/m^3) particle-cell during the pick only (not
-  /// while filling), times root binding. Calibration knob for the pull-out force.
-  double wall_adhesion_j_m3 = 3.0e5;  // calibrated: nominal pull-out ~2.1 N (seed 000: 2.443 N)
-  /// The same as a constant pull-off per particle-cell contact (N, times root binding): it
-  /// does not grow with the overlap, so it cannot suck particles into the wall as SJKR does.
-  double wall_pull_off_n = 0.0;
+  /// Roots stuck to the cell wall as SJKR k (J/m^3) particle-cell during the pick only (not
+  /// while filling), times root binding. Off by default: its pull grows with the overlap, so
+  /// it sucks particles into the wall (equilibrium overlap ~0.17 mm at 3e5) and the pull-out
+  /// becomes a steep, non-monotone function of it (docs/dem.md).
+  double wall_adhesion_j_m3 = 0.0;
+  /// Roots stuck to the cell wall as a constant pull-off per particle-cell contact (EEPA's
+  /// f0 form), N, times root binding, during the pick only. Calibrated: nominal pull-out
+  /// ~2.0 N on seed 000's path (seed 000: 2.443 N).
+  double wall_pull_off_n = 0.1;
 
   // Moisture: SJKR k follows moisture as 1 - ((m - m_opt)/m_span)^2, floored (assumed law).
   double moisture_optimum_pct = 45.0;
