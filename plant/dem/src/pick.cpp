@@ -445,7 +445,8 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
   res.mass_lost_fraction = 1.0 - frac;
   res.lift_mm = lift_final;
   res.plug_rise_mm = rise_mm;
-  res.lifted = frac >= p.lifted_mass_fraction && rise_mm >= 0.5 * lift_final;
+  // Every carried particle rose at least half the lift, so the carried mass alone decides.
+  res.lifted = frac >= p.lifted_mass_fraction;
   res.broken = res.lifted && res.mass_lost_fraction > p.broken_mass_fraction;
   if (res.lifted && !res.broken && p.drop_open_s > 0) {
     std::vector<char> keep(n, 0);
