@@ -45,6 +45,10 @@ struct DemOptions {
   int variants = 1;
 };
 
+std::string packing_cache_dir(const std::string& option) {
+  return option.empty() ? dem::default_packing_cache_dir() : option;
+}
+
 dem::DemParams load_params(const DemOptions& o) {
   dem::DemParams p;
   if (!o.params_path.empty()) p = dem::dem_params_from_json(hal::load_json_file(o.params_path));
@@ -97,7 +101,7 @@ void run_fit(const DemOptions& o) {
   mo.params.drop_open_s = 0.0;  // the table holds pick outputs only
   // Fit at the resolution the model runs at: a 400-particle plug breaks far more often than the
   // calibrated 1200-particle default (bond and adhesion effects do not scale with r).
-  mo.cache_dir = o.cache_dir.empty() ? dem::default_packing_cache_dir() : o.cache_dir;
+  mo.cache_dir = packing_cache_dir(o.cache_dir);
   mo.threads = o.threads;
   const auto t0 = Clock::now();
   if (o.variants < 1 || o.variants > 16)
@@ -130,7 +134,7 @@ void run_replay(const DemOptions& o) {
   if (!rec.seedling.present) throw hal::ConfigError("dem: --replay: pick " + std::to_string(o.replay_pick) + " is an empty cell");
   dem::DemModelOptions mo;
   mo.params = load_params(o);
-  mo.cache_dir = o.cache_dir.empty() ? dem::default_packing_cache_dir() : o.cache_dir;
+  mo.cache_dir = packing_cache_dir(o.cache_dir);
   dem::DemPlugModel model(mo);
   dem::PlugSetup setup = model.setup_for(rec.conditions, rec.seedling);
   if (!o.vtk_dir.empty()) {
@@ -160,7 +164,7 @@ void run_dem(const DemOptions& o) {
       throw hal::ConfigError("dem: --depth and --clamp-start are required (mm)");
     (void)dem::seed000_path(*o.depth_mm, *o.clamp_start_mm, o.speed_mm_s);
   }
-  dem::PackingCache cache(o.cache_dir.empty() ? dem::default_packing_cache_dir() : o.cache_dir);
+  dem::PackingCache cache(packing_cache_dir(o.cache_dir));
   auto t0 = Clock::now();
   dem::PlugSetup setup;
   setup.params = params;
@@ -189,8 +193,6 @@ void run_dem(const DemOptions& o) {
     if (!o.json_path.empty()) write_json(o.json_path, {{"compression", j}});
     return;
   }
-  if (!o.depth_mm || !o.clamp_start_mm)
-    throw hal::ConfigError("dem: --depth and --clamp-start are required (mm)");
   plant::PickConditions c = dem::seed000_conditions(o.tray, *o.depth_mm, *o.clamp_start_mm, o.speed_mm_s);
   if (!o.vtk_dir.empty()) {
     create_vtk_dir(o.vtk_dir);
@@ -262,7 +264,7 @@ void bench_dem(const BenchDemOptions& o) {
     if (warm == 0) warm = 2000;
   }
   if (steps < 1 || warm < 0) throw hal::ConfigError("bench dem: --steps: expected > 0");
-  dem::PackingCache cache(o.cache_dir.empty() ? dem::default_packing_cache_dir() : o.cache_dir);
+  dem::PackingCache cache(packing_cache_dir(o.cache_dir));
   auto t0 = Clock::now();
   auto pk = cache.get(p, cell, 1);
   std::printf("packing: %zu particles, r %.3f-%.3f mm, solid fraction %.3f (fill or cache %.1f s wall)\n",
