@@ -44,6 +44,120 @@ inline Vec3 tangential_force(Vec3& sh, double kt, double gt, Vec3 vt, double fma
   }
   return -kt * sh - gt * vt;
 }
+
+// Touching particle pairs gathered for pair_kernel(): inputs, then what it writes.
+struct PairBatch {
+  static constexpr int kLanes = 64;
+  std::size_t k[kLanes];  // index in the neighbour list
+  int i[kLanes], j[kLanes];
+  // In: separation i - j and its square (m, m^2), radii (m), relative velocity (m/s), radius-
+  // weighted spin sum and spin difference (m/s, 1/s), tangential spring (m), R* (m), damping
+  // prefactor, effective rolling inertia (kg m^2).
+  double dx[kLanes], dy[kLanes], dz[kLanes], d2[kLanes], ri[kLanes], rj[kLanes];
+  double vx[kLanes], vy[kLanes], vz[kLanes];
+  double wsx[kLanes], wsy[kLanes], wsz[kLanes], wrx[kLanes], wry[kLanes], wrz[kLanes];
+  double shx[kLanes], shy[kLanes], shz[kLanes];  // in and out
+  double reff[kLanes], damp[kLanes], ieff[kLanes];
+  // Out: force on i (N), torques on i and j (N m), normal force (N), overlap (m).
+  double fx[kLanes], fy[kLanes], fz[kLanes];
+  double tix[kLanes], tiy[kLanes], tiz[kLanes], tjx[kLanes], tjy[kLanes], tjz[kLanes];
+  double fn[kLanes], ov[kLanes];
+};
+
+// The particle-particle law's constants for one force pass.
+struct PairLawConsts {
+  double coh = 0.0, es = 0.0, gs = 0.0, damp_t_over_n = 0.0, friction = 0.0, rolling = 0.0,
+         dt = 0.0;
+};
+
+// Hertz-Mindlin + SJKR + CDT of lanes [0, count). The same operations in the same order as
+// rotate_into_plane() and tangential_force() apply to a wall contact, written without
+// branches (both sides computed, then selected) so the loop vectorises; a lane's result is
+// bit for bit what the scalar code would give.
+__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(PairBatch& b, int count, const PairLawConsts& c) {
+  const double kn_pre = 4.0 / 3.0 * c.es;
+  for (int l = 0; l < count; ++l) {
+    const double ri = b.ri[l], rj = b.rj[l], d2 = b.d2[l];
+    const double rs = ri + rj;
+    const double d = std::sqrt(d2);
+    const double inv_d = 1.0 / d;
+    const double ov = rs - d;
+    const double nx = b.dx[l] * inv_d, ny = b.dy[l] * inv_d, nz = b.dz[l] * inv_d;  // j to i
+    const double reff = b.reff[l];
+    const double wsx = b.wsx[l], wsy = b.wsy[l], wsz = b.wsz[l];
+    const double rvx = b.vx[l] - (wsy * nz - wsz * ny);
+    const double rvy = b.vy[l] - (wsz * nx - wsx * nz);
+    const double rvz = b.vz[l] - (wsx * ny - wsy * nx);
+    const double vn = rvx * nx + rvy * ny + rvz * nz;
+    const double vtx = rvx - vn * nx, vty = rvy - vn * ny, vtz = rvz - vn * nz;
+    const double sq = std::sqrt(reff * ov);
+    const double kn = kn_pre * sq;
+    const double gn = b.damp[l] * std::sqrt(sq);  // -2 sqrt(5/6) beta sqrt(2 E* sq m*)
+    const double fn_el = kn * ov - gn * vn;
+    // SJKR: k times the area of the lens circle of two overlapping spheres.
+    const double area =
+        -kPi / 4.0 * ((d - ri - rj) * (d + ri - rj) * (d - ri + rj) * (d + rs)) / d2;
+    const double fn_coh = fn_el - c.coh * area;
+    const double fn = c.coh > 0 ? fn_coh : fn_el;
+    const double kt = 8.0 * c.gs * sq;
+    const double gt = c.damp_t_over_n * gn;  // sqrt(8 G* / 2 E*) times the normal damping
+    // The spring turned into the present tangent plane, its length kept.
+    const double s0x = b.shx[l], s0y = b.shy[l], s0z = b.shz[l];
+    const double s2 = s0x * s0x + s0y * s0y + s0z * s0z;
+    const double sn = s0x * nx + s0y * ny + s0z * nz;
+    const double px = s0x - sn * nx, py = s0y - sn * ny, pz = s0z - sn * nz;
+    const double p2 = px * px + py * py + pz * pz;
+    const double scale = std::sqrt(s2 / p2);
+    const double qx = scale * px, qy = scale * py, qz = scale * pz;
+    const bool keep = s2 == 0.0, flat = p2 == 0.0;
+    const double rx = keep ? s0x : (flat ? 0.0 : qx);
+    const double ry = keep ? s0y : (flat ? 0.0 : qy);
+    const double rz = keep ? s0z : (flat ? 0.0 : qz);
+    double shx = rx + c.dt * vtx, shy = ry + c.dt * vty, shz = rz + c.dt * vtz;
+    // Coulomb cap: past it the spring is rescaled to the cap and the damping drops out.
+    const double fmax = c.friction * std::fabs(fn);
+    const double sh2 = shx * shx + shy * shy + shz * shz;
+    const bool slip = kt * kt * sh2 > fmax * fmax;
+    const double fs = kt * std::sqrt(sh2);
+    const double ratio = fmax / fs;
+    const double cap = fs > 0 ? ratio : 0.0;
+    const double cx_ = cap * shx, cy_ = cap * shy, cz_ = cap * shz;
+    const double stx = -kt * shx - gt * vtx, sty = -kt * shy - gt * vty,
+                 stz = -kt * shz - gt * vtz;
+    shx = slip ? cx_ : shx;
+    shy = slip ? cy_ : shy;
+    shz = slip ? cz_ : shz;
+    const double kx = -kt * shx, ky = -kt * shy, kz = -kt * shz;
+    const double ftx = slip ? kx : stx, fty = slip ? ky : sty, ftz = slip ? kz : stz;
+    b.shx[l] = shx;
+    b.shy[l] = shy;
+    b.shz[l] = shz;
+    b.fn[l] = fn;
+    b.ov[l] = ov;
+    b.fx[l] = fn * nx + ftx;
+    b.fy[l] = fn * ny + fty;
+    b.fz[l] = fn * nz + ftz;
+    // torque_i = -ri n x ft, torque_j = -rj n x ft
+    const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
+    const double tix = -ri * cx, tiy = -ri * cy, tiz = -ri * cz;
+    const double tjx = -rj * cx, tjy = -rj * cy, tjz = -rj * cz;
+    // CDT rolling resistance, capped so it cannot reverse the relative spin within one step.
+    const double wrx = b.wrx[l], wry = b.wry[l], wrz = b.wrz[l];
+    const double w2 = wrx * wrx + wry * wry + wrz * wrz;
+    const double wm = std::sqrt(w2);
+    const double tr = std::min(c.rolling * std::fabs(fn) * reff, wm * b.ieff[l] / c.dt);
+    const double tw = tr / wm;
+    const bool roll = (c.rolling > 0) & (w2 > 0);
+    const double rix = tix - tw * wrx, riy = tiy - tw * wry, riz = tiz - tw * wrz;
+    const double rjx = tjx + tw * wrx, rjy = tjy + tw * wry, rjz = tjz + tw * wrz;
+    b.tix[l] = roll ? rix : tix;
+    b.tiy[l] = roll ? riy : tiy;
+    b.tiz[l] = roll ? riz : tiz;
+    b.tjx[l] = roll ? rjx : tjx;
+    b.tjy[l] = roll ? rjy : tjy;
+    b.tjz[l] = roll ? rjz : tjz;
+  }
+}
 }  // namespace
 
 PairLaw PairLaw::make(const Material& a, const Material& b, const PairCoefficients& c) {
@@ -448,11 +562,18 @@ void Engine::compute_forces() {
       ptx[i] = pty[i] = ptz[i] = 0.0;
     }
   }
-  // Particle-particle contacts.
-  const double coh = pp_.cohesion_j_m3 * cohesion_scale_;
-  const double es = pp_.e_star_pa, gs = pp_.g_star_pa;
-  const double damp_t_over_n = std::sqrt(4.0 * gs / es);
-  const double friction = pp_.friction, rolling = pp_.rolling_friction, dt = dt_;
+  // Particle-particle contacts: the list is walked once, clearing the pairs apart and
+  // gathering the touching ones into a batch; the batch's forces are computed lane by lane in
+  // a loop the compiler vectorises, then summed into the particles in list order, so the sums
+  // (and every bit of the result) are those of a pair-by-pair loop.
+  PairLawConsts law;
+  law.coh = pp_.cohesion_j_m3 * cohesion_scale_;
+  law.es = pp_.e_star_pa;
+  law.gs = pp_.g_star_pa;
+  law.damp_t_over_n = std::sqrt(4.0 * law.gs / law.es);
+  law.friction = pp_.friction;
+  law.rolling = pp_.rolling_friction;
+  law.dt = dt_;
   const std::size_t* __restrict off = nb_off_.data();
   const int* __restrict nbj = nb_j_.data();
   const double* __restrict preff = pair_reff_.data();
@@ -460,6 +581,25 @@ void Engine::compute_forces() {
   double* __restrict psh = shear_.data();
   double* __restrict pfn = pair_fn_.data();
   double* __restrict pov = pair_ov_.data();
+  PairBatch bt;  // ~19 kB on the stack, filled before it is read
+  int lanes = 0;
+  auto flush = [&] {
+    pair_kernel(bt, lanes, law);
+    for (int l = 0; l < lanes; ++l) {
+      const std::size_t k = bt.k[l];
+      const auto i = static_cast<std::size_t>(bt.i[l]), j = static_cast<std::size_t>(bt.j[l]);
+      pfn[k] = bt.fn[l];
+      pov[k] = bt.ov[l];
+      psh[3 * k] = bt.shx[l];
+      psh[3 * k + 1] = bt.shy[l];
+      psh[3 * k + 2] = bt.shz[l];
+      pfx[i] += bt.fx[l]; pfy[i] += bt.fy[l]; pfz[i] += bt.fz[l];
+      pfx[j] -= bt.fx[l]; pfy[j] -= bt.fy[l]; pfz[j] -= bt.fz[l];
+      ptx[i] += bt.tix[l]; pty[i] += bt.tiy[l]; ptz[i] += bt.tiz[l];
+      ptx[j] += bt.tjx[l]; pty[j] += bt.tjy[l]; ptz[j] += bt.tjz[l];
+    }
+    lanes = 0;
+  };
   for (std::size_t i = 0; i < n; ++i) {
     const double xi = px[i], yi = py[i], zi = pz[i], ri = pr[i];
     for (std::size_t k = off[i]; k < off[i + 1]; ++k) {
@@ -474,56 +614,25 @@ void Engine::compute_forces() {
         pov[k] = 0.0;
         continue;
       }
-      const double d = std::sqrt(d2);
-      const double inv_d = 1.0 / d;
-      const double ov = rs - d;
-      const Vec3 nv{dx * inv_d, dy * inv_d, dz * inv_d};  // from j to i
-      const double reff = preff[k];
-      const Vec3 wsum{ri * pwx[i] + rj * pwx[j], ri * pwy[i] + rj * pwy[j],
-                      ri * pwz[i] + rj * pwz[j]};
-      const Vec3 vrel = Vec3{pvx[i] - pvx[j], pvy[i] - pvy[j], pvz[i] - pvz[j]} - cross(wsum, nv);
-      const double vn = dot(vrel, nv);
-      const Vec3 vt = vrel - vn * nv;
-      const double sq = std::sqrt(reff * ov);
-      const double kn = 4.0 / 3.0 * es * sq;
-      const double gn = pdamp[k] * std::sqrt(sq);  // -2 sqrt(5/6) beta sqrt(2 E* sq m*)
-      double fn = kn * ov - gn * vn;
-      if (coh > 0) {
-        // SJKR: k times the area of the lens circle of two overlapping spheres.
-        const double area = -kPi / 4.0 *
-                            ((d - ri - rj) * (d + ri - rj) * (d - ri + rj) * (d + rs)) / d2;
-        fn -= coh * area;
-      }
-      pfn[k] = fn;
-      pov[k] = ov;
-      const double kt = 8.0 * gs * sq;
-      const double gt = damp_t_over_n * gn;  // sqrt(8 G* / 2 E*) times the normal damping
-      Vec3 sh = rotate_into_plane(Vec3{psh[3 * k], psh[3 * k + 1], psh[3 * k + 2]}, nv) + dt * vt;
-      const Vec3 ft = tangential_force(sh, kt, gt, vt, friction * std::fabs(fn));
-      psh[3 * k] = sh.x;
-      psh[3 * k + 1] = sh.y;
-      psh[3 * k + 2] = sh.z;
-      const Vec3 f = fn * nv + ft;
-      pfx[i] += f.x; pfy[i] += f.y; pfz[i] += f.z;
-      pfx[j] -= f.x; pfy[j] -= f.y; pfz[j] -= f.z;
-      const Vec3 c = cross(nv, ft);  // torque_i = -ri n x ft, torque_j = -rj n x ft
-      Vec3 ti = -ri * c, tj = -rj * c;
-      if (rolling > 0) {
-        const Vec3 wr{pwx[i] - pwx[j], pwy[i] - pwy[j], pwz[i] - pwz[j]};
-        const double w2 = dot(wr, wr);
-        if (w2 > 0) {
-          const double wm = std::sqrt(w2);
-          const double ieff = 1.0 / (pinv_i[i] + pinv_i[j]);
-          const double tr = std::min(rolling * std::fabs(fn) * reff, wm * ieff / dt);
-          const Vec3 trv = (tr / wm) * wr;
-          ti = ti - trv;
-          tj = tj + trv;
-        }
-      }
-      ptx[i] += ti.x; pty[i] += ti.y; ptz[i] += ti.z;
-      ptx[j] += tj.x; pty[j] += tj.y; ptz[j] += tj.z;
+      const int l = lanes++;
+      bt.k[l] = k;
+      bt.i[l] = static_cast<int>(i);
+      bt.j[l] = static_cast<int>(j);
+      bt.dx[l] = dx; bt.dy[l] = dy; bt.dz[l] = dz; bt.d2[l] = d2;
+      bt.ri[l] = ri; bt.rj[l] = rj;
+      bt.vx[l] = pvx[i] - pvx[j]; bt.vy[l] = pvy[i] - pvy[j]; bt.vz[l] = pvz[i] - pvz[j];
+      bt.wsx[l] = ri * pwx[i] + rj * pwx[j];
+      bt.wsy[l] = ri * pwy[i] + rj * pwy[j];
+      bt.wsz[l] = ri * pwz[i] + rj * pwz[j];
+      bt.wrx[l] = pwx[i] - pwx[j]; bt.wry[l] = pwy[i] - pwy[j]; bt.wrz[l] = pwz[i] - pwz[j];
+      bt.shx[l] = psh[3 * k]; bt.shy[l] = psh[3 * k + 1]; bt.shz[l] = psh[3 * k + 2];
+      bt.reff[l] = preff[k];
+      bt.damp[l] = pdamp[k];
+      bt.ieff[l] = 1.0 / (pinv_i[i] + pinv_i[j]);
+      if (lanes == PairBatch::kLanes) flush();
     }
   }
+  if (lanes > 0) flush();
   // Bonds: normal and shear springs with damping; break on tensile or shear stress.
   for (std::size_t b = 0; b < b_i_.size(); ++b) {
     if (!b_alive_[b]) continue;
