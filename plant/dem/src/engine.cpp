@@ -158,6 +158,73 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(Pa
     b.tjz[l] = roll ? rjz : tjz;
   }
 }
+
+// Live bonds gathered for bond_kernel().
+struct BondBatch {
+  static constexpr int kLanes = 64;
+  std::size_t b[kLanes];  // bond index
+  // In: separation i - j (m), radius-weighted spin sum (m/s), relative velocity (m/s), shear
+  // spring (m, in and out), rest length (m), stiffnesses (N/m), dampings (N s/m), area (m^2),
+  // strengths (Pa), force bounds below which it cannot break (N, N^2).
+  double dx[kLanes], dy[kLanes], dz[kLanes], wsx[kLanes], wsy[kLanes], wsz[kLanes];
+  double vx[kLanes], vy[kLanes], vz[kLanes], usx[kLanes], usy[kLanes], usz[kLanes];
+  double len0[kLanes], kn[kLanes], ks[kLanes], gn[kLanes], gs[kLanes], area[kLanes];
+  double sig[kLanes], tau[kLanes], fn_safe[kLanes], fs2_safe[kLanes];
+  // Out: force on i (N), n x (tangential force) (N; torque_i = -r_i c), broken now.
+  double fx[kLanes], fy[kLanes], fz[kLanes], cx[kLanes], cy[kLanes], cz[kLanes];
+  bool broken[kLanes];
+};
+
+// Normal and shear spring of each bond with damping, and whether it breaks this step (then
+// its spring is not updated and it exerts nothing). Branch-free like pair_kernel().
+__attribute__((target_clones("avx512f", "avx2", "default"))) void bond_kernel(BondBatch& b,
+                                                                               int count,
+                                                                               double dt) {
+  for (int l = 0; l < count; ++l) {
+    const double dx = b.dx[l], dy = b.dy[l], dz = b.dz[l];
+    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double nx = dx / d, ny = dy / d, nz = dz / d;
+    const double wsx = b.wsx[l], wsy = b.wsy[l], wsz = b.wsz[l];
+    const double rvx = b.vx[l] - (wsy * nz - wsz * ny);
+    const double rvy = b.vy[l] - (wsz * nx - wsx * nz);
+    const double rvz = b.vz[l] - (wsx * ny - wsy * nx);
+    const double vn = rvx * nx + rvy * ny + rvz * nz;
+    const double vtx = rvx - vn * nx, vty = rvy - vn * ny, vtz = rvz - vn * nz;
+    const double stretch = d - b.len0[l];  // > 0: tension
+    // The shear spring turned into the present plane, its length kept, then advanced.
+    const double s0x = b.usx[l], s0y = b.usy[l], s0z = b.usz[l];
+    const double s2 = s0x * s0x + s0y * s0y + s0z * s0z;
+    const double sn = s0x * nx + s0y * ny + s0z * nz;
+    const double px = s0x - sn * nx, py = s0y - sn * ny, pz = s0z - sn * nz;
+    const double p2 = px * px + py * py + pz * pz;
+    const double scale = std::sqrt(s2 / p2);
+    const double qx = scale * px, qy = scale * py, qz = scale * pz;
+    const bool keep = s2 == 0.0, flat = p2 == 0.0;
+    const double usx = (keep ? s0x : (flat ? 0.0 : qx)) + dt * vtx;
+    const double usy = (keep ? s0y : (flat ? 0.0 : qy)) + dt * vty;
+    const double usz = (keep ? s0z : (flat ? 0.0 : qz)) + dt * vtz;
+    const double fn_el = b.kn[l] * stretch;
+    const double ks = b.ks[l];
+    const double fsx = -ks * usx, fsy = -ks * usy, fsz = -ks * usz;
+    const double a = b.area[l];
+    const double fs2 = fsx * fsx + fsy * fsy + fsz * fsz;
+    const double sigma = fn_el / a, tau = std::sqrt(fs2) / a;
+    b.broken[l] = ((fn_el > b.fn_safe[l]) & (sigma > b.sig[l])) |
+                  ((fs2 > b.fs2_safe[l]) & (tau > b.tau[l]));
+    b.usx[l] = usx;
+    b.usy[l] = usy;
+    b.usz[l] = usz;
+    const double fnv = -fn_el - b.gn[l] * vn;
+    const double gs = b.gs[l];
+    const double ftx = fsx - gs * vtx, fty = fsy - gs * vty, ftz = fsz - gs * vtz;
+    b.fx[l] = fnv * nx + fsx - gs * vtx;
+    b.fy[l] = fnv * ny + fsy - gs * vty;
+    b.fz[l] = fnv * nz + fsz - gs * vtz;
+    b.cx[l] = ny * ftz - nz * fty;
+    b.cy[l] = nz * ftx - nx * ftz;
+    b.cz[l] = nx * fty - ny * ftx;
+  }
+}
 }  // namespace
 
 PairLaw PairLaw::make(const Material& a, const Material& b, const PairCoefficients& c) {
@@ -633,38 +700,62 @@ void Engine::compute_forces() {
     }
   }
   if (lanes > 0) flush();
-  // Bonds: normal and shear springs with damping; break on tensile or shear stress.
-  for (std::size_t b = 0; b < b_i_.size(); ++b) {
-    if (!b_alive_[b]) continue;
-    const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
-    const double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
-    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const Vec3 nv{dx / d, dy / d, dz / d};
-    const Vec3 wsum{r[i] * wx[i] + r[j] * wx[j], r[i] * wy[i] + r[j] * wy[j],
-                    r[i] * wz[i] + r[j] * wz[j]};
-    const Vec3 vrel = Vec3{vx[i] - vx[j], vy[i] - vy[j], vz[i] - vz[j]} - cross(wsum, nv);
-    const double vn = dot(vrel, nv);
-    const Vec3 vt = vrel - vn * nv;
-    const double stretch = d - b_len0_[b];  // > 0: tension
-    const Vec3 us = rotate_into_plane(load(b_us_, b), nv) + dt_ * vt;
-    const double fn_el = b_kn_[b] * stretch;
-    const Vec3 fs_el = -b_ks_[b] * us;
-    const double a = b_area_[b];
-    const double fs2 = dot(fs_el, fs_el);
-    if ((fn_el > b_fn_safe_[b] && fn_el / a > b_sig_[b]) ||
-        (fs2 > b_fs2_safe_[b] && std::sqrt(fs2) / a > b_tau_[b])) {
-      b_alive_[b] = 0;
-      ++bonds_broken_;
-      continue;
+  // Bonds: normal and shear springs with damping; break on tensile or shear stress. Batched
+  // like the contacts: gathered in bond order, computed by bond_kernel(), applied in order.
+  {
+    BondBatch bb;  // filled before it is read
+    const double* __restrict pb_len0 = b_len0_.data();
+    const double* __restrict pb_kn = b_kn_.data();
+    const double* __restrict pb_ks = b_ks_.data();
+    const double* __restrict pb_gn = b_gn_.data();
+    const double* __restrict pb_gs = b_gs_.data();
+    const double* __restrict pb_area = b_area_.data();
+    const double* __restrict pb_sig = b_sig_.data();
+    const double* __restrict pb_tau = b_tau_.data();
+    const double* __restrict pb_fn_safe = b_fn_safe_.data();
+    const double* __restrict pb_fs2_safe = b_fs2_safe_.data();
+    double* __restrict pb_us = b_us_.data();
+    int lanes_b = 0;
+    auto flush_bonds = [&] {
+      bond_kernel(bb, lanes_b, dt_);
+      for (int l = 0; l < lanes_b; ++l) {
+        const std::size_t b = bb.b[l];
+        if (bb.broken[l]) {
+          b_alive_[b] = 0;
+          ++bonds_broken_;
+          continue;
+        }
+        const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
+        pb_us[3 * b] = bb.usx[l];
+        pb_us[3 * b + 1] = bb.usy[l];
+        pb_us[3 * b + 2] = bb.usz[l];
+        pfx[i] += bb.fx[l]; pfy[i] += bb.fy[l]; pfz[i] += bb.fz[l];
+        pfx[j] -= bb.fx[l]; pfy[j] -= bb.fy[l]; pfz[j] -= bb.fz[l];
+        const double ri = pr[i], rj = pr[j];
+        ptx[i] -= ri * bb.cx[l]; pty[i] -= ri * bb.cy[l]; ptz[i] -= ri * bb.cz[l];
+        ptx[j] -= rj * bb.cx[l]; pty[j] -= rj * bb.cy[l]; ptz[j] -= rj * bb.cz[l];
+      }
+      lanes_b = 0;
+    };
+    for (std::size_t b = 0; b < b_i_.size(); ++b) {
+      if (!b_alive_[b]) continue;
+      const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
+      const int l = lanes_b++;
+      const double ri = pr[i], rj = pr[j];
+      bb.b[l] = b;
+      bb.dx[l] = px[i] - px[j]; bb.dy[l] = py[i] - py[j]; bb.dz[l] = pz[i] - pz[j];
+      bb.wsx[l] = ri * pwx[i] + rj * pwx[j];
+      bb.wsy[l] = ri * pwy[i] + rj * pwy[j];
+      bb.wsz[l] = ri * pwz[i] + rj * pwz[j];
+      bb.vx[l] = pvx[i] - pvx[j]; bb.vy[l] = pvy[i] - pvy[j]; bb.vz[l] = pvz[i] - pvz[j];
+      bb.usx[l] = pb_us[3 * b]; bb.usy[l] = pb_us[3 * b + 1]; bb.usz[l] = pb_us[3 * b + 2];
+      bb.len0[l] = pb_len0[b];
+      bb.kn[l] = pb_kn[b]; bb.ks[l] = pb_ks[b]; bb.gn[l] = pb_gn[b]; bb.gs[l] = pb_gs[b];
+      bb.area[l] = pb_area[b]; bb.sig[l] = pb_sig[b]; bb.tau[l] = pb_tau[b];
+      bb.fn_safe[l] = pb_fn_safe[b]; bb.fs2_safe[l] = pb_fs2_safe[b];
+      if (lanes_b == BondBatch::kLanes) flush_bonds();
     }
-    store(b_us_, b, us);
-    const Vec3 f = (-fn_el - b_gn_[b] * vn) * nv + fs_el - b_gs_[b] * vt;
-    fx[i] += f.x; fy[i] += f.y; fz[i] += f.z;
-    fx[j] -= f.x; fy[j] -= f.y; fz[j] -= f.z;
-    const Vec3 ft = fs_el - b_gs_[b] * vt;
-    const Vec3 c = cross(nv, ft);
-    tx[i] -= r[i] * c.x; ty[i] -= r[i] * c.y; tz[i] -= r[i] * c.z;
-    tx[j] -= r[j] * c.x; ty[j] -= r[j] * c.y; tz[j] -= r[j] * c.z;
+    if (lanes_b > 0) flush_bonds();
   }
   // Walls and needles.
   obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
