@@ -225,6 +225,91 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void bond_kernel(Bo
     b.cz[l] = nx * fty - ny * ftx;
   }
 }
+
+// Particle-wall (plane or needle) contacts in touch, gathered for wall_kernel().
+struct WallBatch {
+  static constexpr int kLanes = 64;
+  std::size_t hk[kLanes], obj[kLanes];  // history slot (wall object x particle), wall object
+  int i[kLanes];
+  // In: normal from the wall into the particle, overlap (m), R* (m), cohesion area (m^2),
+  // particle velocity less the wall's (m/s), spin (1/s), radius (m), mass (kg), inverse
+  // moment of inertia (1/(kg m^2)), tangential spring (m, in and out), and the pair law.
+  double nx[kLanes], ny[kLanes], nz[kLanes], ov[kLanes], reff[kLanes], area[kLanes];
+  double vx[kLanes], vy[kLanes], vz[kLanes], wx[kLanes], wy[kLanes], wz[kLanes];
+  double r[kLanes], m[kLanes], inv_i[kLanes], shx[kLanes], shy[kLanes], shz[kLanes];
+  double es[kLanes], gs[kLanes], beta[kLanes], friction[kLanes], rolling[kLanes], coh[kLanes],
+      pull_off[kLanes];
+  // Out: force (N) and torque (N m) on the particle.
+  double fx[kLanes], fy[kLanes], fz[kLanes], tx[kLanes], ty[kLanes], tz[kLanes];
+};
+
+// Hertz-Mindlin with restitution damping, SJKR and constant pull-off adhesion, CDT rolling
+// resistance of each wall contact; branch-free like pair_kernel().
+__attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel(WallBatch& b,
+                                                                               int count,
+                                                                               double dt) {
+  for (int l = 0; l < count; ++l) {
+    const double nx = b.nx[l], ny = b.ny[l], nz = b.nz[l], ov = b.ov[l], reff = b.reff[l];
+    const double wx = b.wx[l], wy = b.wy[l], wz = b.wz[l], r = b.r[l];
+    const double es = b.es[l], gs = b.gs[l];
+    const double rvx = b.vx[l] - r * (wy * nz - wz * ny);
+    const double rvy = b.vy[l] - r * (wz * nx - wx * nz);
+    const double rvz = b.vz[l] - r * (wx * ny - wy * nx);
+    const double vn = rvx * nx + rvy * ny + rvz * nz;
+    const double vtx = rvx - vn * nx, vty = rvy - vn * ny, vtz = rvz - vn * nz;
+    const double sq = std::sqrt(reff * ov);
+    const double kn = 4.0 / 3.0 * es * sq;
+    const double gn = -kDampPre * b.beta[l] * std::sqrt(2.0 * es * sq * b.m[l]);
+    const double fn = kn * ov - gn * vn - (b.coh[l] * b.area[l] + b.pull_off[l]);
+    const double kt = 8.0 * gs * sq;
+    const double gt = std::sqrt(4.0 * gs / es) * gn;
+    const double s0x = b.shx[l], s0y = b.shy[l], s0z = b.shz[l];
+    const double s2 = s0x * s0x + s0y * s0y + s0z * s0z;
+    const double sn = s0x * nx + s0y * ny + s0z * nz;
+    const double px = s0x - sn * nx, py = s0y - sn * ny, pz = s0z - sn * nz;
+    const double p2 = px * px + py * py + pz * pz;
+    const double scale = std::sqrt(s2 / p2);
+    const double qx = scale * px, qy = scale * py, qz = scale * pz;
+    const bool keep = s2 == 0.0, flat = p2 == 0.0;
+    double shx = (keep ? s0x : (flat ? 0.0 : qx)) + dt * vtx;
+    double shy = (keep ? s0y : (flat ? 0.0 : qy)) + dt * vty;
+    double shz = (keep ? s0z : (flat ? 0.0 : qz)) + dt * vtz;
+    const double fmax = b.friction[l] * std::fabs(fn);
+    const double sh2 = shx * shx + shy * shy + shz * shz;
+    const bool slip = kt * kt * sh2 > fmax * fmax;
+    const double fs = kt * std::sqrt(sh2);
+    const double ratio = fmax / fs;
+    const double cap = fs > 0 ? ratio : 0.0;
+    const double cx_ = cap * shx, cy_ = cap * shy, cz_ = cap * shz;
+    const double stx = -kt * shx - gt * vtx, sty = -kt * shy - gt * vty,
+                 stz = -kt * shz - gt * vtz;
+    shx = slip ? cx_ : shx;
+    shy = slip ? cy_ : shy;
+    shz = slip ? cz_ : shz;
+    const double kx = -kt * shx, ky = -kt * shy, kz = -kt * shz;
+    const double ftx = slip ? kx : stx, fty = slip ? ky : sty, ftz = slip ? kz : stz;
+    b.shx[l] = shx;
+    b.shy[l] = shy;
+    b.shz[l] = shz;
+    b.fx[l] = fn * nx + ftx;
+    b.fy[l] = fn * ny + fty;
+    b.fz[l] = fn * nz + ftz;
+    // torque = (-r n) x ft
+    const double ax = -r * nx, ay = -r * ny, az = -r * nz;
+    const double tqx = ay * ftz - az * fty, tqy = az * ftx - ax * ftz, tqz = ax * fty - ay * ftx;
+    // CDT rolling resistance, capped so it cannot reverse the spin within one step.
+    const double w2 = wx * wx + wy * wy + wz * wz;
+    const double wm = std::sqrt(w2);
+    const double cap_r = wm / (dt * b.inv_i[l]);
+    const double tr = std::min(b.rolling[l] * std::fabs(fn) * reff, cap_r);
+    const double tw = tr / wm;
+    const bool roll = (b.rolling[l] > 0) & (w2 > 0);
+    const double rx = tqx - tw * wx, ry = tqy - tw * wy, rz = tqz - tw * wz;
+    b.tx[l] = roll ? rx : tqx;
+    b.ty[l] = roll ? ry : tqy;
+    b.tz[l] = roll ? rz : tqz;
+  }
+}
 }  // namespace
 
 PairLaw PairLaw::make(const Material& a, const Material& b, const PairCoefficients& c) {
@@ -557,48 +642,6 @@ void Engine::build_neighbours() {
   z0_ = z;
 }
 
-void Engine::wall_contact(std::size_t i, std::size_t obj, Vec3 n, double overlap, double r_eff,
-                          Vec3 wall_vel, const PairLaw& law, double cohesion_area_m2) {
-  const std::size_t hk = obj * r.size() + i;
-  if (overlap <= 0.0) {
-    wall_shear_[3 * hk] = wall_shear_[3 * hk + 1] = wall_shear_[3 * hk + 2] = 0.0;
-    return;
-  }
-  // n points from the wall into the particle.
-  const Vec3 w{wx[i], wy[i], wz[i]};
-  const Vec3 vrel = Vec3{vx[i], vy[i], vz[i]} - wall_vel - r[i] * cross(w, n);
-  const double vn = dot(vrel, n);
-  const Vec3 vt = vrel - vn * n;
-  const double mi = m[i];
-  const double sq = std::sqrt(r_eff * overlap);
-  const double kn = 4.0 / 3.0 * law.e_star_pa * sq;
-  const double gn = -kDampPre * law.beta * std::sqrt(2.0 * law.e_star_pa * sq * mi);
-  double fn = kn * overlap - gn * vn;
-  fn -= law.cohesion_j_m3 * cohesion_area_m2 + law.pull_off_n;
-  const double kt = 8.0 * law.g_star_pa * sq;
-  const double gt = std::sqrt(4.0 * law.g_star_pa / law.e_star_pa) * gn;
-  Vec3 sh = rotate_into_plane(load(wall_shear_, hk), n) + dt_ * vt;
-  const Vec3 ft = tangential_force(sh, kt, gt, vt, law.friction * std::fabs(fn));
-  store(wall_shear_, hk, sh);
-  const Vec3 f = fn * n + ft;
-  fx[i] += f.x;
-  fy[i] += f.y;
-  fz[i] += f.z;
-  Vec3 tq = cross(-r[i] * n, ft);
-  // CDT rolling resistance, capped so it cannot reverse the spin within one step.
-  const double w2 = dot(w, w);
-  if (law.rolling_friction > 0 && w2 > 0) {
-    const double wm = std::sqrt(w2);
-    const double cap = wm / (dt_ * inv_i[i]);
-    const double tr = std::min(law.rolling_friction * std::fabs(fn) * r_eff, cap);
-    tq = tq - (tr / wm) * w;
-  }
-  tx[i] += tq.x;
-  ty[i] += tq.y;
-  tz[i] += tq.z;
-  obj_force_[obj] = obj_force_[obj] - f;
-}
-
 void Engine::compute_forces() {
   const std::size_t n = r.size();
   // Local views: the stores into the force sums cannot alias the state, so the compiler keeps
@@ -757,8 +800,59 @@ void Engine::compute_forces() {
     }
     if (lanes_b > 0) flush_bonds();
   }
-  // Walls and needles.
+  // Walls and needles: a contact apart clears its spring at once; those in touch are batched
+  // in (wall, particle) order and applied in that order.
   obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
+  WallBatch wb;  // filled before it is read
+  int lanes_w = 0;
+  auto flush_walls = [&] {
+    wall_kernel(wb, lanes_w, dt_);
+    for (int l = 0; l < lanes_w; ++l) {
+      const auto i = static_cast<std::size_t>(wb.i[l]);
+      const std::size_t hk = wb.hk[l];
+      wall_shear_[3 * hk] = wb.shx[l];
+      wall_shear_[3 * hk + 1] = wb.shy[l];
+      wall_shear_[3 * hk + 2] = wb.shz[l];
+      pfx[i] += wb.fx[l]; pfy[i] += wb.fy[l]; pfz[i] += wb.fz[l];
+      ptx[i] += wb.tx[l]; pty[i] += wb.ty[l]; ptz[i] += wb.tz[l];
+      Vec3& of = obj_force_[wb.obj[l]];
+      of = of - Vec3{wb.fx[l], wb.fy[l], wb.fz[l]};
+    }
+    lanes_w = 0;
+  };
+  // n points from the wall into the particle.
+  auto wall_contact = [&](std::size_t i, std::size_t obj, Vec3 nv, double overlap, double r_eff,
+                          Vec3 wall_vel, const PairLaw& law, double cohesion_area_m2) {
+    const std::size_t hk = obj * n + i;
+    if (overlap <= 0.0) {
+      wall_shear_[3 * hk] = wall_shear_[3 * hk + 1] = wall_shear_[3 * hk + 2] = 0.0;
+      return;
+    }
+    const int l = lanes_w++;
+    wb.hk[l] = hk;
+    wb.obj[l] = obj;
+    wb.i[l] = static_cast<int>(i);
+    wb.nx[l] = nv.x; wb.ny[l] = nv.y; wb.nz[l] = nv.z;
+    wb.ov[l] = overlap;
+    wb.reff[l] = r_eff;
+    wb.area[l] = cohesion_area_m2;
+    wb.vx[l] = pvx[i] - wall_vel.x; wb.vy[l] = pvy[i] - wall_vel.y; wb.vz[l] = pvz[i] - wall_vel.z;
+    wb.wx[l] = pwx[i]; wb.wy[l] = pwy[i]; wb.wz[l] = pwz[i];
+    wb.r[l] = pr[i];
+    wb.m[l] = m[i];
+    wb.inv_i[l] = pinv_i[i];
+    wb.shx[l] = wall_shear_[3 * hk];
+    wb.shy[l] = wall_shear_[3 * hk + 1];
+    wb.shz[l] = wall_shear_[3 * hk + 2];
+    wb.es[l] = law.e_star_pa;
+    wb.gs[l] = law.g_star_pa;
+    wb.beta[l] = law.beta;
+    wb.friction[l] = law.friction;
+    wb.rolling[l] = law.rolling_friction;
+    wb.coh[l] = law.cohesion_j_m3;
+    wb.pull_off[l] = law.pull_off_n;
+    if (lanes_w == WallBatch::kLanes) flush_walls();
+  };
   if (plane_lists_.size() != planes_.size()) plane_lists_.assign(planes_.size(), PlaneList{});
   for (std::size_t p = 0; p < planes_.size(); ++p) {
     const Plane& pl = planes_[p];
@@ -837,6 +931,7 @@ void Engine::compute_forces() {
       wall_contact(i, obj, nv, ov, reff, cp.vel_m_s, pn_, area);
     }
   }
+  if (lanes_w > 0) flush_walls();
 }
 
 void Engine::step() {

@@ -123,8 +123,6 @@ class Engine {
   /// rebuild.
   bool moved_past_skin(const double lo[3], const double hi[3]) const;
   void note_drift(const double lo[3], const double hi[3]);
-  void wall_contact(std::size_t i, std::size_t obj, Vec3 n, double overlap, double r_eff,
-                    Vec3 wall_vel, const PairLaw& law, double cohesion_area_m2);
 
   DemParams params_;
   PairLaw pp_, pn_, pc_;
