@@ -159,27 +159,38 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(Pa
   }
 }
 
-// Live bonds gathered for bond_kernel().
+// A block of consecutive bonds' changing inputs for bond_kernel(), and its results.
 struct BondBatch {
   static constexpr int kLanes = 64;
-  std::size_t b[kLanes];  // bond index
   // In: separation i - j (m), radius-weighted spin sum (m/s), relative velocity (m/s), shear
-  // spring (m, in and out), rest length (m), stiffnesses (N/m), dampings (N s/m), area (m^2),
-  // strengths (Pa), force bounds below which it cannot break (N, N^2).
+  // spring (m, in and out).
   double dx[kLanes], dy[kLanes], dz[kLanes], wsx[kLanes], wsy[kLanes], wsz[kLanes];
   double vx[kLanes], vy[kLanes], vz[kLanes], usx[kLanes], usy[kLanes], usz[kLanes];
-  double len0[kLanes], kn[kLanes], ks[kLanes], gn[kLanes], gs[kLanes], area[kLanes];
-  double sig[kLanes], tau[kLanes], fn_safe[kLanes], fs2_safe[kLanes];
   // Out: force on i (N), n x (tangential force) (N; torque_i = -r_i c), broken now.
   double fx[kLanes], fy[kLanes], fz[kLanes], cx[kLanes], cy[kLanes], cz[kLanes];
   bool broken[kLanes];
 };
 
+// The same block's constants, read in place: rest length (m), stiffnesses (N/m), dampings
+// (N s/m), area (m^2), strengths (Pa), force bounds below which it cannot break (N, N^2).
+struct BondConsts {
+  const double *len0, *kn, *ks, *gn, *gs, *area, *sig, *tau, *fn_safe, *fs2_safe;
+};
+
 // Normal and shear spring of each bond with damping, and whether it breaks this step (then
 // its spring is not updated and it exerts nothing). Branch-free like pair_kernel().
-__attribute__((target_clones("avx512f", "avx2", "default"))) void bond_kernel(BondBatch& b,
-                                                                               int count,
-                                                                               double dt) {
+__attribute__((target_clones("avx512f", "avx2", "default"))) void bond_kernel(
+    BondBatch& b, const BondConsts& k, int count, double dt) {
+  const double* __restrict len0 = k.len0;
+  const double* __restrict kn = k.kn;
+  const double* __restrict ksp = k.ks;
+  const double* __restrict gnp = k.gn;
+  const double* __restrict gsp = k.gs;
+  const double* __restrict areap = k.area;
+  const double* __restrict sig = k.sig;
+  const double* __restrict taup = k.tau;
+  const double* __restrict fn_safe = k.fn_safe;
+  const double* __restrict fs2_safe = k.fs2_safe;
   for (int l = 0; l < count; ++l) {
     const double dx = b.dx[l], dy = b.dy[l], dz = b.dz[l];
     const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
@@ -190,7 +201,7 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void bond_kernel(Bo
     const double rvz = b.vz[l] - (wsx * ny - wsy * nx);
     const double vn = rvx * nx + rvy * ny + rvz * nz;
     const double vtx = rvx - vn * nx, vty = rvy - vn * ny, vtz = rvz - vn * nz;
-    const double stretch = d - b.len0[l];  // > 0: tension
+    const double stretch = d - len0[l];  // > 0: tension
     // The shear spring turned into the present plane, its length kept, then advanced.
     const double s0x = b.usx[l], s0y = b.usy[l], s0z = b.usz[l];
     const double s2 = s0x * s0x + s0y * s0y + s0z * s0z;
@@ -203,19 +214,19 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void bond_kernel(Bo
     const double usx = (keep ? s0x : (flat ? 0.0 : qx)) + dt * vtx;
     const double usy = (keep ? s0y : (flat ? 0.0 : qy)) + dt * vty;
     const double usz = (keep ? s0z : (flat ? 0.0 : qz)) + dt * vtz;
-    const double fn_el = b.kn[l] * stretch;
-    const double ks = b.ks[l];
+    const double fn_el = kn[l] * stretch;
+    const double ks = ksp[l];
     const double fsx = -ks * usx, fsy = -ks * usy, fsz = -ks * usz;
-    const double a = b.area[l];
+    const double a = areap[l];
     const double fs2 = fsx * fsx + fsy * fsy + fsz * fsz;
     const double sigma = fn_el / a, tau = std::sqrt(fs2) / a;
-    b.broken[l] = ((fn_el > b.fn_safe[l]) & (sigma > b.sig[l])) |
-                  ((fs2 > b.fs2_safe[l]) & (tau > b.tau[l]));
+    b.broken[l] = ((fn_el > fn_safe[l]) & (sigma > sig[l])) |
+                  ((fs2 > fs2_safe[l]) & (tau > taup[l]));
     b.usx[l] = usx;
     b.usy[l] = usy;
     b.usz[l] = usz;
-    const double fnv = -fn_el - b.gn[l] * vn;
-    const double gs = b.gs[l];
+    const double fnv = -fn_el - gnp[l] * vn;
+    const double gs = gsp[l];
     const double ftx = fsx - gs * vtx, fty = fsy - gs * vty, ftz = fsz - gs * vtz;
     b.fx[l] = fnv * nx + fsx - gs * vtx;
     b.fy[l] = fnv * ny + fsy - gs * vty;
@@ -746,23 +757,32 @@ void Engine::compute_forces() {
   // Bonds: normal and shear springs with damping; break on tensile or shear stress. Batched
   // like the contacts: gathered in bond order, computed by bond_kernel(), applied in order.
   {
+    // Blocks of consecutive bonds: the kernel reads the bonds' constants in place; a dead bond
+    // is computed with the rest and its result dropped.
     BondBatch bb;  // filled before it is read
-    const double* __restrict pb_len0 = b_len0_.data();
-    const double* __restrict pb_kn = b_kn_.data();
-    const double* __restrict pb_ks = b_ks_.data();
-    const double* __restrict pb_gn = b_gn_.data();
-    const double* __restrict pb_gs = b_gs_.data();
-    const double* __restrict pb_area = b_area_.data();
-    const double* __restrict pb_sig = b_sig_.data();
-    const double* __restrict pb_tau = b_tau_.data();
-    const double* __restrict pb_fn_safe = b_fn_safe_.data();
-    const double* __restrict pb_fs2_safe = b_fs2_safe_.data();
     double* __restrict pb_us = b_us_.data();
-    int lanes_b = 0;
-    auto flush_bonds = [&] {
-      bond_kernel(bb, lanes_b, dt_);
-      for (int l = 0; l < lanes_b; ++l) {
-        const std::size_t b = bb.b[l];
+    const std::size_t nbonds = b_i_.size();
+    for (std::size_t b0 = 0; b0 < nbonds; b0 += BondBatch::kLanes) {
+      const int count = static_cast<int>(std::min<std::size_t>(BondBatch::kLanes, nbonds - b0));
+      for (int l = 0; l < count; ++l) {
+        const std::size_t b = b0 + static_cast<std::size_t>(l);
+        const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
+        const double ri = pr[i], rj = pr[j];
+        bb.dx[l] = px[i] - px[j]; bb.dy[l] = py[i] - py[j]; bb.dz[l] = pz[i] - pz[j];
+        bb.wsx[l] = ri * pwx[i] + rj * pwx[j];
+        bb.wsy[l] = ri * pwy[i] + rj * pwy[j];
+        bb.wsz[l] = ri * pwz[i] + rj * pwz[j];
+        bb.vx[l] = pvx[i] - pvx[j]; bb.vy[l] = pvy[i] - pvy[j]; bb.vz[l] = pvz[i] - pvz[j];
+        bb.usx[l] = pb_us[3 * b]; bb.usy[l] = pb_us[3 * b + 1]; bb.usz[l] = pb_us[3 * b + 2];
+      }
+      const BondConsts bc{b_len0_.data() + b0, b_kn_.data() + b0, b_ks_.data() + b0,
+                          b_gn_.data() + b0, b_gs_.data() + b0, b_area_.data() + b0,
+                          b_sig_.data() + b0, b_tau_.data() + b0, b_fn_safe_.data() + b0,
+                          b_fs2_safe_.data() + b0};
+      bond_kernel(bb, bc, count, dt_);
+      for (int l = 0; l < count; ++l) {
+        const std::size_t b = b0 + static_cast<std::size_t>(l);
+        if (!b_alive_[b]) continue;
         if (bb.broken[l]) {
           b_alive_[b] = 0;
           ++bonds_broken_;
@@ -778,27 +798,7 @@ void Engine::compute_forces() {
         ptx[i] -= ri * bb.cx[l]; pty[i] -= ri * bb.cy[l]; ptz[i] -= ri * bb.cz[l];
         ptx[j] -= rj * bb.cx[l]; pty[j] -= rj * bb.cy[l]; ptz[j] -= rj * bb.cz[l];
       }
-      lanes_b = 0;
-    };
-    for (std::size_t b = 0; b < b_i_.size(); ++b) {
-      if (!b_alive_[b]) continue;
-      const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
-      const int l = lanes_b++;
-      const double ri = pr[i], rj = pr[j];
-      bb.b[l] = b;
-      bb.dx[l] = px[i] - px[j]; bb.dy[l] = py[i] - py[j]; bb.dz[l] = pz[i] - pz[j];
-      bb.wsx[l] = ri * pwx[i] + rj * pwx[j];
-      bb.wsy[l] = ri * pwy[i] + rj * pwy[j];
-      bb.wsz[l] = ri * pwz[i] + rj * pwz[j];
-      bb.vx[l] = pvx[i] - pvx[j]; bb.vy[l] = pvy[i] - pvy[j]; bb.vz[l] = pvz[i] - pvz[j];
-      bb.usx[l] = pb_us[3 * b]; bb.usy[l] = pb_us[3 * b + 1]; bb.usz[l] = pb_us[3 * b + 2];
-      bb.len0[l] = pb_len0[b];
-      bb.kn[l] = pb_kn[b]; bb.ks[l] = pb_ks[b]; bb.gn[l] = pb_gn[b]; bb.gs[l] = pb_gs[b];
-      bb.area[l] = pb_area[b]; bb.sig[l] = pb_sig[b]; bb.tau[l] = pb_tau[b];
-      bb.fn_safe[l] = pb_fn_safe[b]; bb.fs2_safe[l] = pb_fs2_safe[b];
-      if (lanes_b == BondBatch::kLanes) flush_bonds();
     }
-    if (lanes_b > 0) flush_bonds();
   }
   // Walls and needles: a contact apart clears its spring at once; those in touch are batched
   // in (wall, particle) order and applied in that order.
