@@ -348,6 +348,7 @@ Engine::Engine(const DemParams& params, double dt_s)
 void Engine::set_particles(const std::vector<double>& px, const std::vector<double>& py,
                            const std::vector<double>& pz, const std::vector<double>& pr) {
   plane_lists_.clear();
+  capsule_lists_.clear();
   const std::size_t n = pr.size();
   x = px;
   y = py;
@@ -390,6 +391,7 @@ void Engine::set_particles(const std::vector<double>& px, const std::vector<doub
 
 void Engine::keep_particles(const std::vector<char>& keep) {
   plane_lists_.clear();
+  capsule_lists_.clear();
   std::vector<int> new_index(r.size(), -1);
   std::size_t k = 0;
   for (std::size_t i = 0; i < r.size(); ++i) {
@@ -429,6 +431,7 @@ void Engine::keep_particles(const std::vector<char>& keep) {
 
 void Engine::set_cell(const CellGeometry& cell) {
   plane_lists_.clear();
+  capsule_lists_.clear();
   planes_.clear();
   const double h = cell.depth_mm * 1e-3;
   const double b = 0.5 * cell.bottom_mm * 1e-3, t = 0.5 * cell.top_mm * 1e-3;
@@ -445,6 +448,7 @@ void Engine::set_cell(const CellGeometry& cell) {
 
 int Engine::add_plane(const Plane& p) {
   plane_lists_.clear();
+  capsule_lists_.clear();
   // Wall history is indexed planes first, then capsules: keep it consistent.
   planes_.push_back(p);
   wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
@@ -453,6 +457,7 @@ int Engine::add_plane(const Plane& p) {
 
 int Engine::add_capsule(const Capsule& c) {
   plane_lists_.clear();
+  capsule_lists_.clear();
   capsules_.push_back(c);
   wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
   return static_cast<int>(capsules_.size()) - 1;
@@ -896,40 +901,70 @@ void Engine::compute_forces() {
     list.n = pl.n;
     list.offset_m = pl.offset_m;
   }
+  if (capsule_lists_.size() != capsules_.size())
+    capsule_lists_.assign(capsules_.size(), CapsuleList{});
   for (std::size_t c = 0; c < capsules_.size(); ++c) {
     const Capsule& cp = capsules_[c];
     const std::size_t obj = planes_.size() + c;
     const Vec3 ab = cp.b - cp.a;
     const double l2 = dot(ab, ab);
-    // Bounding box of the capsule grown by the largest particle: cheap rejection.
-    const double grow = cp.radius_m + r_max_;
-    const double bx0 = std::min(cp.a.x, cp.b.x) - grow, bx1 = std::max(cp.a.x, cp.b.x) + grow;
-    const double by0 = std::min(cp.a.y, cp.b.y) - grow, by1 = std::max(cp.a.y, cp.b.y) + grow;
-    const double bz0 = std::min(cp.a.z, cp.b.z) - grow, bz1 = std::max(cp.a.z, cp.b.z) + grow;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!cp.active || x[i] < bx0 || x[i] > bx1 || y[i] < by0 || y[i] > by1 || z[i] < bz0 ||
-          z[i] > bz1) {
-        double* h = &wall_shear_[3 * (obj * n + i)];
-        if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
-        continue;
-      }
+    auto touch = [&](std::size_t i) {
       const Vec3 p{x[i], y[i], z[i]};
-      double ov = -1.0;
+      const double t = l2 > 0 ? std::clamp(dot(p - cp.a, ab) / l2, 0.0, 1.0) : 0.0;
+      const Vec3 dvec = p - (cp.a + t * ab);
+      const double dist = std::sqrt(dot(dvec, dvec));
+      double ov = cp.radius_m + r[i] - dist;
       Vec3 nv{};
-      double dist = 0.0;
-      if (cp.active) {
-        const double t = l2 > 0 ? std::clamp(dot(p - cp.a, ab) / l2, 0.0, 1.0) : 0.0;
-        const Vec3 dvec = p - (cp.a + t * ab);
-        dist = std::sqrt(dot(dvec, dvec));
-        ov = cp.radius_m + r[i] - dist;
-        if (ov > 0 && dist > 0) nv = (1.0 / dist) * dvec;
-        else ov = -1.0;
-      }
+      if (ov > 0 && dist > 0) nv = (1.0 / dist) * dvec;
+      else ov = -1.0;
       const double reff = r[i] * cp.radius_m / (r[i] + cp.radius_m);
       const double dp = dist - cp.radius_m;  // centre to needle surface
       const double area = ov > 0 ? kPi * std::max(r[i] * r[i] - dp * dp, 0.0) : 0.0;
       wall_contact(i, obj, nv, ov, reff, cp.vel_m_s, pn_, area);
+    };
+    // A particle outside the capsule's box grown by the largest particle cannot touch it.
+    CapsuleList& list = capsule_lists_[c];
+    const double moved =
+        std::max({std::fabs(cp.a.x - list.a.x), std::fabs(cp.a.y - list.a.y),
+                  std::fabs(cp.a.z - list.a.z), std::fabs(cp.b.x - list.b.x),
+                  std::fabs(cp.b.y - list.b.y), std::fabs(cp.b.z - list.b.z)});
+    if (cp.active && list.valid && list.build == builds_ && list.radius_m == cp.radius_m &&
+        drift_m_ <= kListDrift * skin_ && moved <= kListDrift * skin_) {
+      // Only the particles that were in the box grown by the slack; the rest are still out.
+      for (const int i : list.near) touch(static_cast<std::size_t>(i));
+      continue;
     }
+    // Every particle, and the list for the next steps: a particle outside the box grown by
+    // the drift now plus kListDrift skins for the particles and as much for the capsule
+    // stays outside the box while both hold (each moves at most that far on an axis); the
+    // slack covers rounding, far below the skin.
+    const double grow = cp.radius_m + r_max_;
+    const double bx0 = std::min(cp.a.x, cp.b.x) - grow, bx1 = std::max(cp.a.x, cp.b.x) + grow;
+    const double by0 = std::min(cp.a.y, cp.b.y) - grow, by1 = std::max(cp.a.y, cp.b.y) + grow;
+    const double bz0 = std::min(cp.a.z, cp.b.z) - grow, bz1 = std::max(cp.a.z, cp.b.z) + grow;
+    const bool collect = cp.active && drift_m_ <= kListDrift * skin_;
+    const double slack = 1e-12 * (std::max({std::fabs(bx0), std::fabs(bx1), std::fabs(by0),
+                                            std::fabs(by1), std::fabs(bz0), std::fabs(bz1)}) +
+                                  grow);
+    const double margin = drift_m_ + 2.0 * kListDrift * skin_ + slack;
+    list.near.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double xi = x[i], yi = y[i], zi = z[i];
+      if (collect && !(xi < bx0 - margin || xi > bx1 + margin || yi < by0 - margin ||
+                       yi > by1 + margin || zi < bz0 - margin || zi > bz1 + margin))
+        list.near.push_back(static_cast<int>(i));
+      if (!cp.active || xi < bx0 || xi > bx1 || yi < by0 || yi > by1 || zi < bz0 || zi > bz1) {
+        double* h = &wall_shear_[3 * (obj * n + i)];
+        if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
+        continue;
+      }
+      touch(i);
+    }
+    list.valid = collect;
+    list.build = builds_;
+    list.a = cp.a;
+    list.b = cp.b;
+    list.radius_m = cp.radius_m;
   }
   if (lanes_w > 0) flush_walls();
 }

@@ -160,6 +160,16 @@ class Engine {
     std::vector<int> near;
   };
   std::vector<PlaneList> plane_lists_;
+  // Per capsule: the particles (ascending) that may reach it, as of neighbour build `build`
+  // and the capsule at a-b with radius_m.
+  struct CapsuleList {
+    bool valid = false;
+    std::size_t build = 0;
+    Vec3 a{}, b{};
+    double radius_m = 0.0;
+    std::vector<int> near;
+  };
+  std::vector<CapsuleList> capsule_lists_;
   std::vector<Vec3> obj_force_;
 
   std::vector<int> b_i_, b_j_, b_zone_;
