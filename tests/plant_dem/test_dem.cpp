@@ -135,6 +135,99 @@ TEST_CASE("keeping particles keeps the bonds between them, renumbered") {
   CHECK(e.x[0] == Approx(2 * r));
 }
 
+TEST_CASE("a cloud of colliding and bonded particles keeps its momentum to rounding") {
+  // No gravity and no walls: every contact and bond force acts equal and opposite on its two
+  // particles, so the total momentum stays zero. The force passes gather touching pairs and
+  // bonds into batches of 64 and add the results back; a result added to the wrong particle
+  // or dropped at a batch boundary would show here.
+  DemParams p = no_gravity();
+  p.bond_tensile_pa = 2e3;  // weak: some break under the random motion
+  p.bond_shear_pa = 2e3;
+  Engine e(p);
+  const double r = 1e-3, a = 1.98 * r;  // lattice spacing: most neighbours overlap a little
+  SplitMix64 rng{42};
+  std::vector<double> x, y, z, rr;
+  for (int i = 0; i < 7; ++i)
+    for (int j = 0; j < 7; ++j)
+      for (int k = 0; k < 7; ++k) {
+        x.push_back(i * a + 0.02 * r * rng.uniform());
+        y.push_back(j * a + 0.02 * r * rng.uniform());
+        z.push_back(k * a + 0.02 * r * rng.uniform());
+        rr.push_back(r * (0.95 + 0.1 * rng.uniform()));
+      }
+  e.set_particles(x, y, z, rr);
+  const std::size_t n = e.size();
+  double mean[3] = {0, 0, 0}, mass = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    e.vx[i] = 0.05 * (rng.uniform() - 0.5);
+    e.vy[i] = 0.05 * (rng.uniform() - 0.5);
+    e.vz[i] = 0.05 * (rng.uniform() - 0.5);
+    e.wx[i] = 20 * (rng.uniform() - 0.5);
+    mean[0] += e.m[i] * e.vx[i]; mean[1] += e.m[i] * e.vy[i]; mean[2] += e.m[i] * e.vz[i];
+    mass += e.m[i];
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    e.vx[i] -= mean[0] / mass; e.vy[i] -= mean[1] / mass; e.vz[i] -= mean[2] / mass;
+  }
+  // Bond the lattice neighbours (along x and y only, so contacts alone hold the z layers).
+  for (int i = 0; i < 7; ++i)
+    for (int j = 0; j < 7; ++j)
+      for (int k = 0; k < 7; ++k) {
+        const int id = (i * 7 + j) * 7 + k;
+        if (i + 1 < 7) e.add_bond(id, id + 49, p.bond_tensile_pa, p.bond_shear_pa, 0);
+        if (j + 1 < 7) e.add_bond(id, id + 7, p.bond_tensile_pa, p.bond_shear_pa, 0);
+      }
+  REQUIRE(e.bonds_total() == 2 * 6 * 7 * 7);
+  double scale = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    scale += e.m[i] * (std::fabs(e.vx[i]) + std::fabs(e.vy[i]) + std::fabs(e.vz[i]));
+  e.step();
+  CHECK(e.contact_count() > 3 * 64);  // several batches of pairs at the start
+  for (int s = 1; s < 3000; ++s) e.step();
+  CHECK(e.bonds_broken() > 0);
+  CHECK(e.bonds_broken() < e.bonds_total());
+  double pm[3] = {0, 0, 0};
+  for (std::size_t i = 0; i < n; ++i) {
+    pm[0] += e.m[i] * e.vx[i]; pm[1] += e.m[i] * e.vy[i]; pm[2] += e.m[i] * e.vz[i];
+  }
+  // Rounding of 3000 steps of ~1e3 force terms each stays far below 1e-9 of the momentum scale.
+  for (double c : pm) CHECK(std::fabs(c) < 1e-9 * scale);
+}
+
+TEST_CASE("a needle moving into a free particle throws it off at (1 + e) times its speed") {
+  // A kinematic wall reverses the approach speed times the restitution: the particle leaves
+  // at v (1 + e). The needle starts 8 mm away, so the particle joins the needle's candidate
+  // list only after several refreshes of it (the list holds while the needle moves less than
+  // half a skin).
+  for (double e_set : {0.3, 0.6}) {
+    DemParams p = no_gravity();
+    p.particle_needle.restitution = e_set;
+    p.particle_needle.cohesion_j_m3 = 0.0;
+    p.dt_fraction_of_rayleigh = 0.05;
+    Engine e(p);
+    const double r = 1e-3, v = 0.1;
+    e.set_particles({0.0}, {0.0}, {0.0}, {r});
+    Capsule c;
+    c.radius_m = 1e-3;
+    c.a = {-10e-3, 0.0, -5e-3};
+    c.b = {-10e-3, 0.0, 5e-3};
+    c.vel_m_s = {v, 0.0, 0.0};
+    const int k = e.add_capsule(c);
+    bool touched = false;
+    for (int s = 0; s < 400000 && !(touched && e.capsule_force_n(k).x == 0.0); ++s) {
+      // The engine moves no wall: the caller does, at the velocity it declares.
+      Capsule& cp = e.capsule(k);
+      cp.a.x += v * e.dt_s();
+      cp.b.x += v * e.dt_s();
+      e.step();
+      touched = touched || e.capsule_force_n(k).x != 0.0;
+    }
+    REQUIRE(touched);
+    CHECK(e.vx[0] == Approx(v * (1 + e_set)).epsilon(0.05));
+    CHECK(e.vy[0] == Approx(0.0).margin(1e-9));
+  }
+}
+
 TEST_CASE("a settled packing: solid fraction in the random-packing band, same seed same bits") {
   const Packing a = fill_cell(small_plug(), CellGeometry::for_tray(72), 7);
   // Peer LIGGGHTS packing of the same cell: 0.531. Coarse cohesive frictional spheres with
