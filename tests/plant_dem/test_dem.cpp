@@ -194,6 +194,18 @@ TEST_CASE("a cloud of colliding and bonded particles keeps its momentum to round
   for (double c : pm) CHECK(std::fabs(c) < 1e-9 * scale);
 }
 
+TEST_CASE("a particle flung metres away does not blow up the neighbour grid") {
+  // Bins of one cut-off (~4.7 mm here) over a 10 m cube would be 256^3 ints (67 MB) a build;
+  // the grid is capped at 8 bins a particle, and the pair in touch is still found.
+  DemParams p = no_gravity();
+  Engine e(p);
+  const double r = 1e-3;
+  e.set_particles({0.0, 1.9 * r, 10.0}, {0.0, 0.0, 10.0}, {0.0, 0.0, 10.0}, {r, r, r});
+  e.step();
+  CHECK(e.contact_count() == 1);
+  CHECK(e.bytes_allocated() < 100000);
+}
+
 TEST_CASE("a needle moving into a free particle throws it off at (1 + e) times its speed") {
   // A kinematic wall reverses the approach speed times the restitution: the particle leaves
   // at v (1 + e). The needle starts 8 mm away, so the particle joins the needle's candidate

@@ -14,6 +14,9 @@ const double kDampPre = 2.0 * std::sqrt(5.0 / 6.0);
 // A plane's list of near particles holds while no particle has drifted further than this many
 // skins since the neighbour build.
 constexpr double kListDrift = 0.5;
+// Neighbour bins are at least cut-off / kBinReach wide and searched kBinReach bins each way
+// (2, a 5 x 5 x 5 stencil of half-width bins, tests fewer candidates but was no faster).
+constexpr int kBinReach = 1;
 
 inline Vec3 load(const std::vector<double>& v, std::size_t k) {
   return {v[3 * k], v[3 * k + 1], v[3 * k + 2]};
@@ -552,13 +555,25 @@ void Engine::build_neighbours() {
     lo[1] = std::min(lo[1], y[i]); hi[1] = std::max(hi[1], y[i]);
     lo[2] = std::min(lo[2], z[i]); hi[2] = std::max(hi[2], z[i]);
   }
+  // Bins at least cut-off / kBinReach wide, searched kBinReach bins each way. The list holds
+  // every pair in reach whatever the binning, so the results do not depend on it.
   const double cut = 2.0 * r_max_ + skin_;
+  // A particle flung far from the plug must not blow up the bin grid: at most 8 bins a
+  // particle (wider bins only cost candidates, never pairs).
+  const double max_bins = std::max(64.0, 8.0 * static_cast<double>(n));
+  double bin_min = cut / kBinReach;
   int dim[3];
   double cs[3];
-  for (int a = 0; a < 3; ++a) {
-    const double ext = std::max(hi[a] - lo[a], 1e-12);
-    dim[a] = std::clamp(static_cast<int>(ext / cut), 1, 256);
-    cs[a] = std::max(cut, ext / dim[a]);
+  for (;;) {
+    double cells = 1.0;
+    for (int a = 0; a < 3; ++a) {
+      const double ext = std::max(hi[a] - lo[a], 1e-12);
+      dim[a] = static_cast<int>(std::fmin(std::fmax(ext / bin_min, 1.0), 1 << 20));  // NaN: 1
+      cs[a] = std::max(bin_min, ext / dim[a]);
+      cells *= dim[a];
+    }
+    if (cells <= max_bins) break;
+    bin_min *= 1.25;
   }
   const int nbins = dim[0] * dim[1] * dim[2];
   bin_of_.resize(n);
@@ -605,12 +620,13 @@ void Engine::build_neighbours() {
     const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
     const int ii = static_cast<int>(i);
     std::size_t c = 0;
-    for (int kz = std::max(cz - 1, 0); kz <= std::min(cz + 1, dim[2] - 1); ++kz)
-      for (int ky = std::max(cy - 1, 0); ky <= std::min(cy + 1, dim[1] - 1); ++ky) {
-        // The up to three bins along x of one row are adjacent slots.
+    for (int kz = std::max(cz - kBinReach, 0); kz <= std::min(cz + kBinReach, dim[2] - 1); ++kz)
+      for (int ky = std::max(cy - kBinReach, 0); ky <= std::min(cy + kBinReach, dim[1] - 1);
+           ++ky) {
+        // The bins along x of one row are adjacent slots.
         const int row = (kz * dim[1] + ky) * dim[0];
-        const int s0 = start[row + std::max(cx - 1, 0)];
-        const int s1 = start[row + std::min(cx + 1, dim[0] - 1) + 1];
+        const int s0 = start[row + std::max(cx - kBinReach, 0)];
+        const int s1 = start[row + std::min(cx + kBinReach, dim[0] - 1) + 1];
         for (int s = s0; s < s1; ++s) {
           // Branch-free: whether j > i and whether it is in reach are both hard to predict.
           const double* q = slot + 4 * s;
