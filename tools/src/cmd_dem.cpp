@@ -295,8 +295,8 @@ void bench_dem(const BenchDemOptions& o) {
   const double tr = dem::rayleigh_time_s(pk->r_min_mm * 1e-3, p.particle) * std::sqrt(p.inertia_scale);
   std::printf("resting plug: %d steps of %.3g s (%.4f x Rayleigh %.3g s) in %.2f s: %.3g particle-steps/s on 1 core\n",
               steps, e.dt_s(), e.dt_s() / tr, tr, loop_s, pss);
-  std::printf("contacts per particle %.2f, memory %.0f bytes per particle, %zu neighbour builds\n", cpp, bpp,
-              e.neighbour_builds() - builds0);
+  std::printf("contacts per particle %.2f, memory %.0f bytes per particle, %zu neighbour builds, force kernels %s\n",
+              cpp, bpp, e.neighbour_builds() - builds0, dem::force_kernel_isa());
   double pick_wall = 0.0;
   std::uint64_t pick_steps = 0;
   if (!o.peer && !o.no_pick) {
@@ -308,9 +308,9 @@ void bench_dem(const BenchDemOptions& o) {
     std::printf("one pick (depth 34, clamp 4, %.3f s simulated, %llu steps): %.2f s wall on 1 core\n",
                 res.sim_time_s, static_cast<unsigned long long>(res.steps), pick_wall);
   }
-  std::printf("particle_steps_per_s=%.4g contacts_per_particle=%.3f bytes_per_particle=%.0f particles=%zu steps=%d dt=%.3g dt_over_rayleigh=%.4f loop_s=%.3f pick_wall_s=%.3f pick_steps=%llu peer_problem=%d\n",
+  std::printf("particle_steps_per_s=%.4g contacts_per_particle=%.3f bytes_per_particle=%.0f particles=%zu steps=%d dt=%.3g dt_over_rayleigh=%.4f loop_s=%.3f pick_wall_s=%.3f pick_steps=%llu peer_problem=%d isa=%s\n",
               pss, cpp, bpp, e.size(), steps, e.dt_s(), e.dt_s() / tr, loop_s, pick_wall,
-              static_cast<unsigned long long>(pick_steps), o.peer ? 1 : 0);
+              static_cast<unsigned long long>(pick_steps), o.peer ? 1 : 0, dem::force_kernel_isa());
 }
 }  // namespace
 

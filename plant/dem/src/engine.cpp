@@ -326,6 +326,14 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel(Wa
 }
 }  // namespace
 
+const char* force_kernel_isa() {
+  // The priority of the target_clones resolver: the widest the CPU has.
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f")) return "avx512f";
+  if (__builtin_cpu_supports("avx2")) return "avx2";
+  return "sse2";
+}
+
 PairLaw PairLaw::make(const Material& a, const Material& b, const PairCoefficients& c) {
   PairLaw l;
   const double ea = a.youngs_pa(), eb = b.youngs_pa();

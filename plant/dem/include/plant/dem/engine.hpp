@@ -52,6 +52,10 @@ struct Capsule {
   bool active = true;
 };
 
+/// The instruction set the force kernels run on here: "avx512f", "avx2" or "sse2", the choice
+/// the loader makes among their clones. Each gives the same bits (no fused multiply-add).
+const char* force_kernel_isa();
+
 class Engine {
  public:
   /// dt_s > 0 fixes the step; 0 derives it from the Rayleigh time of the smallest particle.
