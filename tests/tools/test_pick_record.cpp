@@ -128,3 +128,65 @@ TEST_CASE("pick records: a bad record names what is wrong", "[tools][picks]") {
   CHECK_THROWS_WITH(load_pick_record(file.string(), 0), Contains("expected a line number >= 1"));
   std::filesystem::remove(file);
 }
+
+TEST_CASE("surrogate check: the table read at each recorded pick against its outcome", "[tools][picks]") {
+  // A table linear in root binding only: mass lost 0.1 + 0.1 (2 - b), pull-out 2 b N,
+  // p_broken 0.5 at b = 0.5 and 0 at b = 1.5, p_lifted 1.
+  plant::dem::SurrogateTable t;
+  t.axes = {std::vector<double>{30, 40}, {-12, 4}, {200, 300}, {30, 60}, {0.5, 1.5}};
+  for (int n = 0; n < 16; ++n)
+    for (double b : t.axes[4]) t.values.push_back({1.0, b < 1 ? 0.5 : 0.0, 0.1 + 0.1 * (2 - b), 2 * b, 0});
+  std::vector<PickRecord> recs(3);
+  const double binding[3] = {0.5, 1.0, 1.5};
+  const double pull[3] = {1.0, 2.5, 3.0};  // table: 1, 2, 3
+  for (int k = 0; k < 3; ++k) {
+    recs[k].conditions.insertion_depth_mm = 37.7;
+    recs[k].conditions.clamp_start_depth_mm = -11;
+    recs[k].conditions.insertion_speed_mm_s = 242;
+    recs[k].seedling.present = true;
+    recs[k].seedling.moisture_pct = 40;
+    recs[k].seedling.root_binding = binding[k];
+    recs[k].outcome.lifted = true;
+    recs[k].outcome.broken = k == 0;
+    recs[k].outcome.mass_lost_fraction = 0.2;  // table: 0.25, 0.2, 0.15
+    recs[k].outcome.pull_out_force_n = pull[k];
+    recs[k].conditions.path = {plant::NeedleSample{0.0, 1.0, 15.0, 4.0, 0.0}};
+  }
+  recs.push_back(recs[0]);
+  recs.back().seedling.present = false;  // an empty cell counts for nothing
+  const SurrogateCheck c = check_surrogate(t, recs);
+  CHECK(c.picks == 3);
+  CHECK(c.recorded_mass_lost == Approx(0.2));
+  CHECK(c.table_mass_lost == Approx(0.2));
+  CHECK(c.rms_mass_lost == Approx(std::sqrt((0.05 * 0.05 * 2) / 3)));
+  CHECK(c.recorded_pull_out_n == Approx(6.5 / 3));
+  CHECK(c.table_pull_out_n == Approx(2.0));
+  CHECK(c.rms_pull_out_n == Approx(std::sqrt(0.25 / 3)));
+  // recorded deviations -7/6, 1/3, 5/6 against table -1, 0, 1: r = 2 / sqrt(13/6 * 2)
+  CHECK(c.pull_out_correlation == Approx(2.0 / std::sqrt(13.0 / 3.0)));
+  CHECK(c.recorded_lifted == 3);
+  CHECK(c.recorded_broken == 1);
+  CHECK(c.table_lifted == Approx(3.0));
+  CHECK(c.table_broken == Approx(0.5 + 0.25));
+
+  const auto file = std::filesystem::temp_directory_path() / "rowfeed_test_check.jsonl";
+  {
+    std::ofstream f(file);
+    nlohmann::json j = to_json(recs[1]);
+    j["plug"] = "dem";
+    f << j.dump() << "\n\n" << to_json(recs[2]).dump() << "\n[1, 2]\n";
+  }
+  CHECK_THROWS_WITH(load_pick_records(file.string()), Contains(":4: expected an object"));
+  {
+    std::ofstream f(file);
+    nlohmann::json j = to_json(recs[1]);
+    j["plug"] = "dem";
+    f << j.dump() << "\n\n" << to_json(recs[2]).dump() << "\n";
+  }
+  const auto loaded = load_pick_records(file.string());
+  REQUIRE(loaded.size() == 2);
+  CHECK(loaded[0].second == "dem");
+  CHECK(loaded[1].second.empty());
+  CHECK(loaded[1].first.seedling.root_binding == 1.5);
+  std::filesystem::remove(file);
+}

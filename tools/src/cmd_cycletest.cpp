@@ -189,9 +189,10 @@ void run(Options& o) {
   for (double rate : o.rates) {
     CycleTestOptions t = o.test;
     if (picks.is_open())
-      t.on_pick = [&picks, rate](const PickRecord& r) {
+      t.on_pick = [&picks, rate, plug = o.test.plug](const PickRecord& r) {
         nlohmann::json j = to_json(r);
         j["rate_per_min"] = rate;
+        j["plug"] = plug;
         picks << j.dump() << '\n' << std::flush;  // a line per pick, kept if the run stops
       };
     results.push_back(run_cycle_test(o.common, t, rate, progress_bar(o.progress, rate)));

@@ -38,7 +38,8 @@ struct DemOptions {
   int particles = 0;
   int tray = 72;
   std::uint64_t seed = 1;
-  std::string json_path, vtk_dir, params_path, cache_dir, fit_path, replay_path;
+  std::string json_path, vtk_dir, params_path, cache_dir, fit_path, replay_path, check_path;
+  std::string table_path = "data/surrogate_72.json";
   int replay_pick = 1;
   double compress_mm = 0.0;
   unsigned threads = 0;
@@ -154,7 +155,33 @@ void run_replay(const DemOptions& o) {
   if (!o.json_path.empty()) write_json(o.json_path, result_json(r));
 }
 
+// A surrogate table against cells another model decided (recorded by cycletest --picks).
+void run_check_surrogate(const DemOptions& o) {
+  const auto table = dem::SurrogatePlugModel::load(o.table_path).table();
+  const auto loaded = load_pick_records(o.check_path);
+  std::vector<PickRecord> records;
+  std::string models;
+  for (const auto& [r, plug] : loaded) {
+    records.push_back(r);
+    const std::string name = plug.empty() ? "unnamed" : plug;
+    if (models.find(name) == std::string::npos) models += (models.empty() ? "" : ", ") + name;
+  }
+  const SurrogateCheck c = check_surrogate(table, records);
+  if (c.picks == 0) throw hal::ConfigError("dem: --check-surrogate: " + o.check_path + " holds no pick of a seedling");
+  std::printf("surrogate %s against %d picks of %s (plug model: %s)\n", o.table_path.c_str(), c.picks,
+              o.check_path.c_str(), models.c_str());
+  std::printf("                recorded      table  rms difference\n");
+  std::printf("mass lost      %9.3f  %9.3f  %9.3f\n", c.recorded_mass_lost, c.table_mass_lost, c.rms_mass_lost);
+  std::printf("pull-out N     %9.3f  %9.3f  %9.3f  (correlation %.2f)\n", c.recorded_pull_out_n,
+              c.table_pull_out_n, c.rms_pull_out_n, c.pull_out_correlation);
+  std::printf("lifted         %9d  %9.1f  (expected: sum of p_lifted)\n", c.recorded_lifted, c.table_lifted);
+  std::printf("broken         %9d  %9.1f  (expected: sum of p_broken)\n", c.recorded_broken, c.table_broken);
+  if (models != "dem")
+    std::printf("note: the records are not all from --plug dem; the check compares the table with what decided them\n");
+}
+
 void run_dem(const DemOptions& o) {
+  if (!o.check_path.empty()) return run_check_surrogate(o);
   if (!o.fit_path.empty()) return run_fit(o);
   if (!o.replay_path.empty()) return run_replay(o);
   dem::DemParams params = load_params(o);
@@ -335,6 +362,9 @@ void register_dem_commands(CLI::App& app) {
   cmd->add_option("--threads", o->threads, "worker threads for --fit-surrogate (0 = all cores)");
   cmd->add_option("--replay", o->replay_path, "run a pick recorded by cycletest --picks (JSONL) again");
   cmd->add_option("--pick", o->replay_pick, "--replay: which record, 1 = the first line")->capture_default_str();
+  cmd->add_option("--check-surrogate", o->check_path,
+                  "compare a surrogate table with the picks a cycletest --picks file recorded");
+  cmd->add_option("--table", o->table_path, "--check-surrogate: the table")->capture_default_str();
   cmd->add_option("--variants", o->variants, "--fit-surrogate: DEM runs per node (packings and bond draws), averaged");
   cmd->callback([o] { run_dem(*o); });
 }

@@ -1,5 +1,6 @@
 #include "pick_record.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -151,6 +152,79 @@ PickRecord load_pick_record(const std::string& path, int line) {
     throw ConfigError(where + ": not JSON (" + e.what() + ")");
   }
   return pick_record_from_json(j, where);
+}
+
+std::vector<std::pair<PickRecord, std::string>> load_pick_records(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw ConfigError(path + ": cannot read");
+  std::vector<std::pair<PickRecord, std::string>> out;
+  std::string text;
+  for (int line = 1; std::getline(f, text); ++line) {
+    if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::string where = path + ":" + std::to_string(line);
+    json j;
+    try {
+      j = json::parse(text);
+    } catch (const json::parse_error& e) {
+      throw ConfigError(where + ": not JSON (" + e.what() + ")");
+    }
+    std::string plug;
+    if (j.is_object() && j.contains("plug")) {
+      if (!j["plug"].is_string()) throw ConfigError(where + ".plug: expected a string");
+      plug = j["plug"].get<std::string>();
+    }
+    out.emplace_back(pick_record_from_json(j, where), plug);
+  }
+  return out;
+}
+
+SurrogateCheck check_surrogate(const plant::dem::SurrogateTable& table,
+                               const std::vector<PickRecord>& records) {
+  SurrogateCheck c;
+  std::vector<double> rm, tm, rp, tp;
+  for (const auto& r : records) {
+    if (!r.seedling.present) continue;
+    const auto v = table.eval({r.conditions.insertion_depth_mm, r.conditions.clamp_start_depth_mm,
+                               r.conditions.insertion_speed_mm_s, r.seedling.moisture_pct,
+                               r.seedling.root_binding});
+    // The same clamps as SurrogatePlugModel::pick().
+    rm.push_back(r.outcome.mass_lost_fraction);
+    tm.push_back(std::clamp(v[2], 0.0, 1.0));
+    rp.push_back(r.outcome.pull_out_force_n);
+    tp.push_back(std::max(v[3], 0.0));
+    c.recorded_lifted += r.outcome.lifted ? 1 : 0;
+    c.recorded_broken += r.outcome.broken ? 1 : 0;
+    c.table_lifted += std::clamp(v[0], 0.0, 1.0);
+    c.table_broken += std::clamp(v[1], 0.0, 1.0);
+  }
+  c.picks = static_cast<int>(rm.size());
+  if (c.picks == 0) return c;
+  const double n = c.picks;
+  auto mean = [n](const std::vector<double>& a) {
+    double s = 0;
+    for (double x : a) s += x;
+    return s / n;
+  };
+  auto rms = [n](const std::vector<double>& a, const std::vector<double>& b) {
+    double s = 0;
+    for (std::size_t k = 0; k < a.size(); ++k) s += (a[k] - b[k]) * (a[k] - b[k]);
+    return std::sqrt(s / n);
+  };
+  c.recorded_mass_lost = mean(rm);
+  c.table_mass_lost = mean(tm);
+  c.rms_mass_lost = rms(tm, rm);
+  c.recorded_pull_out_n = mean(rp);
+  c.table_pull_out_n = mean(tp);
+  c.rms_pull_out_n = rms(tp, rp);
+  double sab = 0, saa = 0, sbb = 0;
+  for (std::size_t k = 0; k < rp.size(); ++k) {
+    const double a = rp[k] - c.recorded_pull_out_n, b = tp[k] - c.table_pull_out_n;
+    sab += a * b;
+    saa += a * a;
+    sbb += b * b;
+  }
+  c.pull_out_correlation = saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : 0.0;
+  return c;
 }
 
 plant::PickOutcome RecordingPlugModel::pick(const plant::PickConditions& c, const plant::Seedling& s) {

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "plant/dem/dem_plug_model.hpp"
 #include "plant/plug_model.hpp"
 
 namespace rowfeed::tools {
@@ -27,6 +28,25 @@ nlohmann::json to_json(const PickRecord& r);
 PickRecord pick_record_from_json(const nlohmann::json& j, const std::string& where);
 /// Line `line` (1-based) of a JSONL file of records; throws hal::ConfigError.
 PickRecord load_pick_record(const std::string& path, int line);
+
+/// Every record of a JSONL file (blank lines skipped), with the "plug" model that wrote each
+/// ("" if the line does not say); throws hal::ConfigError naming the file and line.
+std::vector<std::pair<PickRecord, std::string>> load_pick_records(const std::string& path);
+
+/// How a surrogate table reads the cells that another model (the DEM) decided: the table is
+/// evaluated at each record's conditions and seedling, as SurrogatePlugModel::pick() does.
+struct SurrogateCheck {
+  int picks = 0;                                     ///< records with a seedling
+  double recorded_mass_lost = 0.0, table_mass_lost = 0.0;  ///< means, fraction
+  double rms_mass_lost = 0.0;                        ///< rms of table - recorded
+  double recorded_pull_out_n = 0.0, table_pull_out_n = 0.0;  ///< means, N
+  double rms_pull_out_n = 0.0;
+  double pull_out_correlation = 0.0;                 ///< Pearson, 0 when either is constant
+  int recorded_lifted = 0, recorded_broken = 0;
+  double table_lifted = 0.0, table_broken = 0.0;     ///< expected counts: sums of p_lifted, p_broken
+};
+SurrogateCheck check_surrogate(const plant::dem::SurrogateTable& table,
+                               const std::vector<PickRecord>& records);
 
 using PickObserver = std::function<void(const PickRecord&)>;
 
