@@ -190,3 +190,26 @@ TEST_CASE("surrogate check: the table read at each recorded pick against its out
   CHECK(loaded[1].first.seedling.root_binding == 1.5);
   std::filesystem::remove(file);
 }
+
+TEST_CASE("machine fit paths: the recorded path has the node's depth and clamp start", "[tools][picks]") {
+  const auto spec = machine_fit_spec(rowfeed::test::common(), 24.0);
+  REQUIRE(spec.axes[2].size() == 1);
+  CHECK(spec.axes[2][0] > 150.0);  // the push rod's mean speed over the stroke, mm/s
+  CHECK(spec.axes[2][0] < 260.0);  // below its no-load 250 mm/s plus rounding
+  // Stroke = depth - clamp start: 48 mm nearly closes the claw (seed 001 eq. 14: A = 2 mm at
+  // the full 50 mm); 26 mm leaves it half open.
+  const auto deep = spec.conditions(36.0, -12.0, 0.0);
+  CHECK(deep.insertion_depth_mm == Approx(36.0).margin(0.05));
+  CHECK(deep.clamp_start_depth_mm == Approx(-12.0).margin(0.2));
+  REQUIRE(deep.path.size() > 10);
+  CHECK(deep.path.back().tip_gap_mm == Approx(2.0).margin(1.0));
+  CHECK(deep.path.back().lift_mm > 10.0);
+  const auto shallow = spec.conditions(33.0, 4.0, 0.0);
+  CHECK(shallow.insertion_depth_mm == Approx(33.0).margin(0.05));
+  CHECK(shallow.clamp_start_depth_mm == Approx(4.0).margin(0.2));
+  CHECK(shallow.path.back().tip_gap_mm > 6.0);
+  // Beyond the rod's end the depth cannot be reached: as deep as the full stroke goes.
+  const auto capped = spec.conditions(40.0, -12.0, 0.0);
+  CHECK(capped.insertion_depth_mm < 38.0);
+  CHECK(capped.insertion_depth_mm > 36.0);
+}

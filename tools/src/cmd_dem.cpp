@@ -16,6 +16,7 @@
 #include "plant/dem/dem_plug_model.hpp"
 #include "plant/dem/engine.hpp"
 #include "plant/dem/pick.hpp"
+#include "cycle_run.hpp"
 #include "pick_record.hpp"
 
 namespace rowfeed::tools {
@@ -39,7 +40,10 @@ struct DemOptions {
   int tray = 72;
   std::uint64_t seed = 1;
   std::string json_path, vtk_dir, params_path, cache_dir, fit_path, replay_path, check_path;
-  std::string table_path = "data/surrogate_72.json";
+  std::string table_path;  ///< empty: <config>/../data/surrogate_72.json
+  bool machine_paths = false;
+  double rate_per_min = 24.0;
+  CommonOptions common;
   int replay_pick = 1;
   double compress_mm = 0.0;
   unsigned threads = 0;
@@ -107,11 +111,16 @@ void run_fit(const DemOptions& o) {
   const auto t0 = Clock::now();
   if (o.variants < 1 || o.variants > 16)
     throw hal::ConfigError("dem: --variants: expected 1..16, got " + std::to_string(o.variants));
-  const dem::SurrogateFit fit = dem::fit_surrogate(mo, o.variants, 12);
+  const dem::SurrogateFitSpec spec = o.machine_paths ? machine_fit_spec(o.common, o.rate_per_min) : dem::seed000_fit_spec();
+  const dem::SurrogateFit fit = dem::fit_surrogate(mo, o.variants, 12, spec);
   nlohmann::json j = fit.to_json();
   j["tray"] = 72;
   j["target_particles"] = mo.params.target_particles;
-  j["regenerate"] = "rowfeed dem --fit-surrogate data/surrogate_72.json --variants " + std::to_string(o.variants);
+  j["paths"] = spec.paths;
+  char rate[32];
+  std::snprintf(rate, sizeof rate, "%g", o.rate_per_min);
+  j["regenerate"] = "rowfeed dem --fit-surrogate data/surrogate_72.json --variants " + std::to_string(o.variants) +
+                    (o.machine_paths ? std::string(" --machine-paths --rate ") + rate : std::string());
   j["variants"] = o.variants;
   write_json(o.fit_path, j);
   std::printf("surrogate: %d DEM runs in %.1f s wall, written to %s\n", fit.dem_runs,
@@ -157,7 +166,10 @@ void run_replay(const DemOptions& o) {
 
 // A surrogate table against cells another model decided (recorded by cycletest --picks).
 void run_check_surrogate(const DemOptions& o) {
-  const auto table = dem::SurrogatePlugModel::load(o.table_path).table();
+  const std::string table_path =
+      o.table_path.empty() ? (std::filesystem::path(o.common.config_dir) / ".." / "data" / "surrogate_72.json").lexically_normal().string()
+                           : o.table_path;
+  const auto table = dem::SurrogatePlugModel::load(table_path).table();
   const auto loaded = load_pick_records(o.check_path);
   std::vector<PickRecord> records;
   std::string models;
@@ -168,7 +180,7 @@ void run_check_surrogate(const DemOptions& o) {
   }
   const SurrogateCheck c = check_surrogate(table, records);
   if (c.picks == 0) throw hal::ConfigError("dem: --check-surrogate: " + o.check_path + " holds no pick of a seedling");
-  std::printf("surrogate %s against %d picks of %s (plug model: %s)\n", o.table_path.c_str(), c.picks,
+  std::printf("surrogate %s against %d picks of %s (plug model: %s)\n", table_path.c_str(), c.picks,
               o.check_path.c_str(), models.c_str());
   std::printf("                recorded      table  rms difference\n");
   std::printf("mass lost      %9.3f  %9.3f  %9.3f\n", c.recorded_mass_lost, c.table_mass_lost, c.rms_mass_lost);
@@ -364,9 +376,17 @@ void register_dem_commands(CLI::App& app) {
   cmd->add_option("--pick", o->replay_pick, "--replay: which record, 1 = the first line")->capture_default_str();
   cmd->add_option("--check-surrogate", o->check_path,
                   "compare a surrogate table with the picks a cycletest --picks file recorded");
-  cmd->add_option("--table", o->table_path, "--check-surrogate: the table")->capture_default_str();
+  cmd->add_option("--table", o->table_path, "--check-surrogate: the table (default: data/surrogate_72.json)");
+  cmd->add_flag("--machine-paths", o->machine_paths,
+                "--fit-surrogate: on the machine's own needle paths (the 72-cell recipe, depth and clamp start varied)");
+  cmd->add_option("--rate", o->rate_per_min, "--fit-surrogate --machine-paths: picks per minute of the paths")
+      ->capture_default_str();
   cmd->add_option("--variants", o->variants, "--fit-surrogate: DEM runs per node (packings and bond draws), averaged");
-  cmd->callback([o] { run_dem(*o); });
+  add_common_options(*cmd, o->common);
+  cmd->callback([o] {
+    apply_log_level(o->common.log_level);
+    run_dem(*o);
+  });
 }
 
 void register_bench_dem(CLI::App& bench) {

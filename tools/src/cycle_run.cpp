@@ -1,9 +1,12 @@
 #include "cycle_run.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
+#include <optional>
 
+#include "hal/config_error.hpp"
 #include "plant/analytic_plug.hpp"
 #include "plant/dem/dem_plug_model.hpp"
 #include "plant/dem/pick.hpp"
@@ -113,6 +116,7 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
   if (recipe.tray_cells != opt.tray_cells)
     throw hal::ConfigError("recipe '" + recipe.name + "' is for " + std::to_string(recipe.tray_cells) +
                            "-cell trays, not " + std::to_string(opt.tray_cells));
+  if (opt.adjust_recipe) opt.adjust_recipe(recipe);
   recipe.rate_per_min = rate_per_min;
 
   const auto models = plant_models(common);
@@ -201,6 +205,55 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
               " s simulated; stuck in step " + program.chain().active_name() + " waiting for " + waiting;
   }
   return r;
+}
+
+plant::dem::SurrogateFitSpec machine_fit_spec(const CommonOptions& common, double rate_per_min) {
+  auto run = [common, rate_per_min](double depth_mm, double clamp_mm) {
+    CycleTestOptions t;
+    t.trays = 1;
+    std::optional<plant::PickConditions> first;
+    t.on_pick = [&first](const PickRecord& r) {
+      if (!first && r.seedling.present) first = r.conditions;
+    };
+    t.adjust_recipe = [depth_mm, clamp_mm](sequences::Recipe& r) {
+      r.insertion_depth_mm = depth_mm;
+      r.clamp_start_mm = clamp_mm;
+    };
+    const RateResult res = run_cycle_test(common, t, rate_per_min);
+    if (res.alarm || !first)
+      throw hal::ConfigError("machine paths: the recipe with insertion depth " + std::to_string(depth_mm) +
+                             " mm and clamp start " + std::to_string(clamp_mm) + " mm did not pick (" +
+                             res.alarm.value_or("no seedling") + ")");
+    return *first;
+  };
+  // The recipe's insertion depth is the arm's aim; the tips go deeper by what the linkage adds
+  // (about 3 mm at mid stroke), and the rod's end (50 mm) caps the stroke. The table is read
+  // at the recorded depth, so the recipe is corrected until the recording hits the node's
+  // depth (to 0.05 mm), or as near as the rod's end allows.
+  auto conditions = [run](double depth_mm, double clamp_mm) {
+    double aim = depth_mm, slope = 1.0;  // recorded mm per recipe mm (secant)
+    plant::PickConditions c = run(aim, clamp_mm);
+    for (int k = 0; k < 6 && std::fabs(c.insertion_depth_mm - depth_mm) > 0.05; ++k) {
+      const double next = std::min(aim + (depth_mm - c.insertion_depth_mm) / slope, clamp_mm + 50.0);
+      if (std::fabs(next - aim) < 1e-6) break;
+      plant::PickConditions n = run(next, clamp_mm);
+      const double s = (n.insertion_depth_mm - c.insertion_depth_mm) / (next - aim);
+      slope = s > 0.2 ? s : 1.0;  // flat: the rod is at its end
+      aim = next;
+      c = std::move(n);
+    }
+    return c;
+  };
+  plant::dem::SurrogateFitSpec spec;
+  spec.axes = plant::dem::seed000_fit_spec().axes;
+  spec.axes[2] = {std::round(conditions(34.0, -4.0).insertion_speed_mm_s)};
+  spec.conditions = [conditions](double depth_mm, double clamp_mm, double) {
+    return conditions(depth_mm, clamp_mm);
+  };
+  char what[64];
+  std::snprintf(what, sizeof what, "machine 72-cell recipe at %g/min", rate_per_min);
+  spec.paths = what;
+  return spec;
 }
 
 }  // namespace rowfeed::tools

@@ -10,6 +10,7 @@
 
 #include "app.hpp"
 #include "pick_record.hpp"
+#include "plant/dem/dem_plug_model.hpp"
 #include "plant/plug_model.hpp"
 #include "plant/seedling_handling.hpp"
 #include "sequences/feeder.hpp"
@@ -25,6 +26,8 @@ struct CycleTestOptions {
   std::string recipe_file;        ///< empty: config/recipes/tray<N>.json
   std::string dem_params_file;    ///< --plug dem: DemParams JSON (empty: the defaults)
   PickObserver on_pick;           ///< called for every decided cell (cycletest --picks)
+  /// Applied to the recipe after it is loaded (a fit varies insertion depth and clamp start).
+  std::function<void(sequences::Recipe&)> adjust_recipe;
 };
 
 struct RateResult {
@@ -53,5 +56,14 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
 /// The step that took longest on average, named with its axis, e.g. "RETURN (horizontal
 /// travel + spreading), 0.81 s of 2.50 s".
 std::string bottleneck(const std::vector<sequences::CycleRecord>& cycles, double cycle_s);
+
+/// A surrogate fit on the machine's own needle paths: for each (insertion depth, clamp start)
+/// the 72-cell recipe runs one tray at rate_per_min with the analytic plug, and the first
+/// seedling's recorded path is the node's (the machine's motion does not depend on the plug
+/// model). The recipe's depth is corrected until the recorded depth is the node's, as far as
+/// the rod's 50 mm stroke allows. The insertion speed follows from the push rod and the
+/// stroke: one node, the speed at depth 34 / clamp start -4. Throws hal::ConfigError if a
+/// recipe does not pick.
+plant::dem::SurrogateFitSpec machine_fit_spec(const CommonOptions& common, double rate_per_min);
 
 }  // namespace rowfeed::tools

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <functional>
+#include <map>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -215,12 +216,25 @@ nlohmann::json SurrogateFit::to_json() const {
   return j;
 }
 
-SurrogateFit fit_surrogate(const DemModelOptions& options, int variants, int checks) {
-  SurrogateFit fit;
-  auto& t = fit.table;
+SurrogateFitSpec seed000_fit_spec() {
+  SurrogateFitSpec spec;
   // Clamp start reaches down to the machine's recipes (72-cell: -11 mm, the rod starts above
   // the plug) and up to seed 000's 2-6 mm.
-  t.axes = {std::vector<double>{30, 34, 38}, {-12, -4, 4}, {200, 280}, {30, 45, 60}, {0.5, 1.0, 1.5}};
+  spec.axes = {std::vector<double>{30, 34, 38}, {-12, -4, 4}, {200, 280}, {30, 45, 60}, {0.5, 1.0, 1.5}};
+  spec.conditions = [](double depth_mm, double clamp_mm, double speed_mm_s) {
+    return seed000_conditions(72, depth_mm, clamp_mm, speed_mm_s);
+  };
+  spec.paths = "seed000";
+  return spec;
+}
+
+SurrogateFit fit_surrogate(const DemModelOptions& options, int variants, int checks,
+                           const SurrogateFitSpec& spec) {
+  SurrogateFit fit;
+  auto& t = fit.table;
+  t.axes = spec.axes;
+  for (const auto& a : t.axes)
+    if (a.empty()) throw hal::ConfigError("surrogate fit: an axis has no nodes");
   DemPlugModel model(options);
   struct Job {
     std::array<double, 5> at;
@@ -245,10 +259,16 @@ SurrogateFit fit_surrogate(const DemModelOptions& options, int variants, int che
       at[static_cast<std::size_t>(a)] = t.axes[a].front() + (t.axes[a].back() - t.axes[a].front()) * rng.uniform();
     jobs.push_back({at, 0});
   }
+  // The paths first, in job order on this thread (a spec may run the machine to get them).
+  std::map<std::array<double, 3>, plant::PickConditions> paths;
+  for (const auto& j : jobs) {
+    const std::array<double, 3> key{j.at[0], j.at[1], j.at[2]};
+    if (!paths.count(key)) paths.emplace(key, spec.conditions(key[0], key[1], key[2]));
+  }
   std::vector<PickResult> res(jobs.size());
   parallel_for(jobs.size(), options.threads, [&](std::size_t k) {
     const auto& j = jobs[k];
-    plant::PickConditions c = seed000_conditions(72, j.at[0], j.at[1], j.at[2]);
+    const plant::PickConditions& c = paths.at({j.at[0], j.at[1], j.at[2]});
     plant::Seedling s;
     s.moisture_pct = j.at[3];
     s.root_binding = j.at[4];

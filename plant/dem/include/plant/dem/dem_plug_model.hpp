@@ -2,6 +2,7 @@
 /// \file PlugModel implementations backed by particles: "dem" (a DEM run per cell) and
 /// "surrogate" (a response table fitted from DEM runs, data/surrogate_72.json).
 #include <array>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -81,8 +82,23 @@ struct SurrogateFit {
   nlohmann::json to_json() const;  ///< the table plus "fit_error" and "dem_runs"
 };
 
-/// Run the DEM over the default grid (3 x 3 x 2 x 3 x 3 nodes, `variants` packings each)
-/// and at `checks` off-grid points; parallel over `threads`, deterministic.
-SurrogateFit fit_surrogate(const DemModelOptions& options, int variants = 1, int checks = 12);
+/// What a fit runs: the table's axes (depth mm, clamp start mm, insertion speed mm/s,
+/// moisture %, root binding) and the pick conditions, needle path included, at a (depth,
+/// clamp start, speed) point; called once per distinct point, from the calling thread.
+struct SurrogateFitSpec {
+  std::array<std::vector<double>, kSurrogateAxes> axes;
+  std::function<plant::PickConditions(double depth_mm, double clamp_start_mm, double speed_mm_s)>
+      conditions;
+  std::string paths;  ///< what the paths are, for the table's file ("seed000", "machine …")
+};
+
+/// Seed 000's paths (seed000_conditions) over depth {30, 34, 38} x clamp start {-12, -4, 4}
+/// x speed {200, 280} x moisture {30, 45, 60} x root binding {0.5, 1, 1.5}.
+SurrogateFitSpec seed000_fit_spec();
+
+/// Run the DEM at every node of the spec's grid (`variants` packings each) and at `checks`
+/// off-grid points; parallel over `threads`, deterministic.
+SurrogateFit fit_surrogate(const DemModelOptions& options, int variants = 1, int checks = 12,
+                           const SurrogateFitSpec& spec = seed000_fit_spec());
 
 }  // namespace rowfeed::plant::dem
