@@ -136,6 +136,16 @@ PickRecord pick_record_from_json(const json& j, const std::string& where) {
   return r;
 }
 
+namespace {
+json parse_line(const std::string& text, const std::string& where) {
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw ConfigError(where + ": not JSON (" + e.what() + ")");
+  }
+}
+}  // namespace
+
 PickRecord load_pick_record(const std::string& path, int line) {
   if (line < 1) throw ConfigError("--pick: expected a line number >= 1, got " + std::to_string(line));
   std::ifstream f(path);
@@ -145,13 +155,7 @@ PickRecord load_pick_record(const std::string& path, int line) {
     if (!std::getline(f, text))
       throw ConfigError(path + ": has " + std::to_string(k - 1) + " pick records, no line " + std::to_string(line));
   const std::string where = path + ":" + std::to_string(line);
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw ConfigError(where + ": not JSON (" + e.what() + ")");
-  }
-  return pick_record_from_json(j, where);
+  return pick_record_from_json(parse_line(text, where), where);
 }
 
 std::vector<std::pair<PickRecord, std::string>> load_pick_records(const std::string& path) {
@@ -162,12 +166,7 @@ std::vector<std::pair<PickRecord, std::string>> load_pick_records(const std::str
   for (int line = 1; std::getline(f, text); ++line) {
     if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
     const std::string where = path + ":" + std::to_string(line);
-    json j;
-    try {
-      j = json::parse(text);
-    } catch (const json::parse_error& e) {
-      throw ConfigError(where + ": not JSON (" + e.what() + ")");
-    }
+    const json j = parse_line(text, where);
     std::string plug;
     if (j.is_object() && j.contains("plug")) {
       if (!j["plug"].is_string()) throw ConfigError(where + ".plug: expected a string");

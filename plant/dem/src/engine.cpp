@@ -18,34 +18,47 @@ constexpr double kListDrift = 0.5;
 // (2, a 5 x 5 x 5 stencil of half-width bins, tests fewer candidates but was no faster).
 constexpr int kBinReach = 1;
 
-inline Vec3 load(const std::vector<double>& v, std::size_t k) {
-  return {v[3 * k], v[3 * k + 1], v[3 * k + 2]};
+// The kernels' shared pieces (LIGGGHTS `tangential history`), written branch-free: both
+// sides computed, then selected, so the loops that inline them vectorise with the bits of the
+// branching scalar form.
+// A tangential spring s turned into the plane normal to n, its length kept, then advanced by
+// dt vt.
+inline Vec3 advance_spring(Vec3 s, Vec3 n, Vec3 vt, double dt) {
+  const double s2 = s.x * s.x + s.y * s.y + s.z * s.z;
+  const double sn = s.x * n.x + s.y * n.y + s.z * n.z;
+  const double px = s.x - sn * n.x, py = s.y - sn * n.y, pz = s.z - sn * n.z;
+  const double p2 = px * px + py * py + pz * pz;
+  const double scale = std::sqrt(s2 / p2);
+  const double qx = scale * px, qy = scale * py, qz = scale * pz;
+  const bool keep = s2 == 0.0, flat = p2 == 0.0;
+  return {(keep ? s.x : (flat ? 0.0 : qx)) + dt * vt.x, (keep ? s.y : (flat ? 0.0 : qy)) + dt * vt.y,
+          (keep ? s.z : (flat ? 0.0 : qz)) + dt * vt.z};
 }
-inline void store(std::vector<double>& v, std::size_t k, Vec3 a) {
-  v[3 * k] = a.x;
-  v[3 * k + 1] = a.y;
-  v[3 * k + 2] = a.z;
+// Relative velocity at the contact of two spheres: v (of i less j) less ws x n, where ws is
+// the radius-weighted spin sum; returns its tangential part and sets vn to its normal part.
+inline Vec3 contact_velocity(Vec3 v, Vec3 ws, Vec3 n, double& vn) {
+  const double rvx = v.x - (ws.y * n.z - ws.z * n.y);
+  const double rvy = v.y - (ws.z * n.x - ws.x * n.z);
+  const double rvz = v.z - (ws.x * n.y - ws.y * n.x);
+  vn = rvx * n.x + rvy * n.y + rvz * n.z;
+  return {rvx - vn * n.x, rvy - vn * n.y, rvz - vn * n.z};
 }
-// Tangential spring kept in the present tangent plane, magnitude preserved (LIGGGHTS).
-inline Vec3 rotate_into_plane(Vec3 s, Vec3 n) {
-  const double s2 = dot(s, s);
-  if (s2 == 0.0) return s;
-  Vec3 p = s - dot(s, n) * n;
-  const double p2 = dot(p, p);
-  if (p2 == 0.0) return Vec3{};
-  return std::sqrt(s2 / p2) * p;
-}
-// Tangential spring force of a contact with spring sh (kt, N/m), damping gt (N s/m) and
-// tangential velocity vt; past the Coulomb cap fmax the contact slips: the spring is rescaled
-// to the cap and the damping drops out (LIGGGHTS tangential history).
-inline Vec3 tangential_force(Vec3& sh, double kt, double gt, Vec3 vt, double fmax) {
-  const double sh2 = dot(sh, sh);
-  if (kt * kt * sh2 > fmax * fmax) {
-    const double fs = kt * std::sqrt(sh2);
-    sh = (fs > 0 ? fmax / fs : 0.0) * sh;
-    return -kt * sh;
-  }
-  return -kt * sh - gt * vt;
+// The spring's force with damping gt, capped at fmax (Coulomb): past it the spring is
+// rescaled to the cap and the damping drops out.
+inline Vec3 capped_spring_force(Vec3& sh, double kt, double gt, Vec3 vt, double fmax) {
+  const double sh2 = sh.x * sh.x + sh.y * sh.y + sh.z * sh.z;
+  const bool slip = kt * kt * sh2 > fmax * fmax;
+  const double fs = kt * std::sqrt(sh2);
+  const double ratio = fmax / fs;
+  const double cap = fs > 0 ? ratio : 0.0;
+  const double cx = cap * sh.x, cy = cap * sh.y, cz = cap * sh.z;
+  const double stx = -kt * sh.x - gt * vt.x, sty = -kt * sh.y - gt * vt.y,
+               stz = -kt * sh.z - gt * vt.z;
+  sh.x = slip ? cx : sh.x;
+  sh.y = slip ? cy : sh.y;
+  sh.z = slip ? cz : sh.z;
+  const double kx = -kt * sh.x, ky = -kt * sh.y, kz = -kt * sh.z;
+  return {slip ? kx : stx, slip ? ky : sty, slip ? kz : stz};
 }
 
 // Touching particle pairs gathered for pair_kernel(): inputs, then what it writes.
@@ -73,11 +86,10 @@ struct PairLawConsts {
          dt = 0.0;
 };
 
-// Hertz-Mindlin + SJKR + CDT of lanes [0, count). The same operations in the same order as
-// rotate_into_plane() and tangential_force() apply to a wall contact, written without
-// branches (both sides computed, then selected) so the loop vectorises; a lane's result is
-// bit for bit what the scalar code would give.
-__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(PairBatch& b, int count, const PairLawConsts& c) {
+// Hertz-Mindlin + SJKR + CDT of lanes [0, count), branch-free so the loop vectorises; a
+// lane's result is bit for bit what a pair-by-pair scalar loop gives.
+__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(PairBatch& b, int count,
+                                                                               const PairLawConsts& c) {
   const double kn_pre = 4.0 / 3.0 * c.es;
   for (int l = 0; l < count; ++l) {
     const double ri = b.ri[l], rj = b.rj[l], d2 = b.d2[l];
@@ -87,12 +99,10 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(Pa
     const double ov = rs - d;
     const double nx = b.dx[l] * inv_d, ny = b.dy[l] * inv_d, nz = b.dz[l] * inv_d;  // j to i
     const double reff = b.reff[l];
-    const double wsx = b.wsx[l], wsy = b.wsy[l], wsz = b.wsz[l];
-    const double rvx = b.vx[l] - (wsy * nz - wsz * ny);
-    const double rvy = b.vy[l] - (wsz * nx - wsx * nz);
-    const double rvz = b.vz[l] - (wsx * ny - wsy * nx);
-    const double vn = rvx * nx + rvy * ny + rvz * nz;
-    const double vtx = rvx - vn * nx, vty = rvy - vn * ny, vtz = rvz - vn * nz;
+    double vn;
+    const Vec3 vt = contact_velocity({b.vx[l], b.vy[l], b.vz[l]}, {b.wsx[l], b.wsy[l], b.wsz[l]},
+                                     {nx, ny, nz}, vn);
+    const double vtx = vt.x, vty = vt.y, vtz = vt.z;
     const double sq = std::sqrt(reff * ov);
     const double kn = kn_pre * sq;
     const double gn = b.damp[l] * std::sqrt(sq);  // -2 sqrt(5/6) beta sqrt(2 E* sq m*)
@@ -104,34 +114,9 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(Pa
     const double fn = c.coh > 0 ? fn_coh : fn_el;
     const double kt = 8.0 * c.gs * sq;
     const double gt = c.damp_t_over_n * gn;  // sqrt(8 G* / 2 E*) times the normal damping
-    // The spring turned into the present tangent plane, its length kept.
-    const double s0x = b.shx[l], s0y = b.shy[l], s0z = b.shz[l];
-    const double s2 = s0x * s0x + s0y * s0y + s0z * s0z;
-    const double sn = s0x * nx + s0y * ny + s0z * nz;
-    const double px = s0x - sn * nx, py = s0y - sn * ny, pz = s0z - sn * nz;
-    const double p2 = px * px + py * py + pz * pz;
-    const double scale = std::sqrt(s2 / p2);
-    const double qx = scale * px, qy = scale * py, qz = scale * pz;
-    const bool keep = s2 == 0.0, flat = p2 == 0.0;
-    const double rx = keep ? s0x : (flat ? 0.0 : qx);
-    const double ry = keep ? s0y : (flat ? 0.0 : qy);
-    const double rz = keep ? s0z : (flat ? 0.0 : qz);
-    double shx = rx + c.dt * vtx, shy = ry + c.dt * vty, shz = rz + c.dt * vtz;
-    // Coulomb cap: past it the spring is rescaled to the cap and the damping drops out.
-    const double fmax = c.friction * std::fabs(fn);
-    const double sh2 = shx * shx + shy * shy + shz * shz;
-    const bool slip = kt * kt * sh2 > fmax * fmax;
-    const double fs = kt * std::sqrt(sh2);
-    const double ratio = fmax / fs;
-    const double cap = fs > 0 ? ratio : 0.0;
-    const double cx_ = cap * shx, cy_ = cap * shy, cz_ = cap * shz;
-    const double stx = -kt * shx - gt * vtx, sty = -kt * shy - gt * vty,
-                 stz = -kt * shz - gt * vtz;
-    shx = slip ? cx_ : shx;
-    shy = slip ? cy_ : shy;
-    shz = slip ? cz_ : shz;
-    const double kx = -kt * shx, ky = -kt * shy, kz = -kt * shz;
-    const double ftx = slip ? kx : stx, fty = slip ? ky : sty, ftz = slip ? kz : stz;
+    Vec3 sh = advance_spring({b.shx[l], b.shy[l], b.shz[l]}, {nx, ny, nz}, {vtx, vty, vtz}, c.dt);
+    const Vec3 ft = capped_spring_force(sh, kt, gt, {vtx, vty, vtz}, c.friction * std::fabs(fn));
+    const double shx = sh.x, shy = sh.y, shz = sh.z, ftx = ft.x, fty = ft.y, ftz = ft.z;
     b.shx[l] = shx;
     b.shy[l] = shy;
     b.shz[l] = shz;
@@ -198,25 +183,13 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void bond_kernel(
     const double dx = b.dx[l], dy = b.dy[l], dz = b.dz[l];
     const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
     const double nx = dx / d, ny = dy / d, nz = dz / d;
-    const double wsx = b.wsx[l], wsy = b.wsy[l], wsz = b.wsz[l];
-    const double rvx = b.vx[l] - (wsy * nz - wsz * ny);
-    const double rvy = b.vy[l] - (wsz * nx - wsx * nz);
-    const double rvz = b.vz[l] - (wsx * ny - wsy * nx);
-    const double vn = rvx * nx + rvy * ny + rvz * nz;
-    const double vtx = rvx - vn * nx, vty = rvy - vn * ny, vtz = rvz - vn * nz;
+    double vn;
+    const Vec3 vt = contact_velocity({b.vx[l], b.vy[l], b.vz[l]}, {b.wsx[l], b.wsy[l], b.wsz[l]},
+                                     {nx, ny, nz}, vn);
+    const double vtx = vt.x, vty = vt.y, vtz = vt.z;
     const double stretch = d - len0[l];  // > 0: tension
-    // The shear spring turned into the present plane, its length kept, then advanced.
-    const double s0x = b.usx[l], s0y = b.usy[l], s0z = b.usz[l];
-    const double s2 = s0x * s0x + s0y * s0y + s0z * s0z;
-    const double sn = s0x * nx + s0y * ny + s0z * nz;
-    const double px = s0x - sn * nx, py = s0y - sn * ny, pz = s0z - sn * nz;
-    const double p2 = px * px + py * py + pz * pz;
-    const double scale = std::sqrt(s2 / p2);
-    const double qx = scale * px, qy = scale * py, qz = scale * pz;
-    const bool keep = s2 == 0.0, flat = p2 == 0.0;
-    const double usx = (keep ? s0x : (flat ? 0.0 : qx)) + dt * vtx;
-    const double usy = (keep ? s0y : (flat ? 0.0 : qy)) + dt * vty;
-    const double usz = (keep ? s0z : (flat ? 0.0 : qz)) + dt * vtz;
+    const Vec3 us = advance_spring({b.usx[l], b.usy[l], b.usz[l]}, {nx, ny, nz}, {vtx, vty, vtz}, dt);
+    const double usx = us.x, usy = us.y, usz = us.z;
     const double fn_el = kn[l] * stretch;
     const double ks = ksp[l];
     const double fsx = -ks * usx, fsy = -ks * usy, fsz = -ks * usz;
@@ -277,31 +250,9 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel(Wa
     const double fn = kn * ov - gn * vn - (b.coh[l] * b.area[l] + b.pull_off[l]);
     const double kt = 8.0 * gs * sq;
     const double gt = std::sqrt(4.0 * gs / es) * gn;
-    const double s0x = b.shx[l], s0y = b.shy[l], s0z = b.shz[l];
-    const double s2 = s0x * s0x + s0y * s0y + s0z * s0z;
-    const double sn = s0x * nx + s0y * ny + s0z * nz;
-    const double px = s0x - sn * nx, py = s0y - sn * ny, pz = s0z - sn * nz;
-    const double p2 = px * px + py * py + pz * pz;
-    const double scale = std::sqrt(s2 / p2);
-    const double qx = scale * px, qy = scale * py, qz = scale * pz;
-    const bool keep = s2 == 0.0, flat = p2 == 0.0;
-    double shx = (keep ? s0x : (flat ? 0.0 : qx)) + dt * vtx;
-    double shy = (keep ? s0y : (flat ? 0.0 : qy)) + dt * vty;
-    double shz = (keep ? s0z : (flat ? 0.0 : qz)) + dt * vtz;
-    const double fmax = b.friction[l] * std::fabs(fn);
-    const double sh2 = shx * shx + shy * shy + shz * shz;
-    const bool slip = kt * kt * sh2 > fmax * fmax;
-    const double fs = kt * std::sqrt(sh2);
-    const double ratio = fmax / fs;
-    const double cap = fs > 0 ? ratio : 0.0;
-    const double cx_ = cap * shx, cy_ = cap * shy, cz_ = cap * shz;
-    const double stx = -kt * shx - gt * vtx, sty = -kt * shy - gt * vty,
-                 stz = -kt * shz - gt * vtz;
-    shx = slip ? cx_ : shx;
-    shy = slip ? cy_ : shy;
-    shz = slip ? cz_ : shz;
-    const double kx = -kt * shx, ky = -kt * shy, kz = -kt * shz;
-    const double ftx = slip ? kx : stx, fty = slip ? ky : sty, ftz = slip ? kz : stz;
+    Vec3 sh = advance_spring({b.shx[l], b.shy[l], b.shz[l]}, {nx, ny, nz}, {vtx, vty, vtz}, dt);
+    const Vec3 ft = capped_spring_force(sh, kt, gt, {vtx, vty, vtz}, b.friction[l] * std::fabs(fn));
+    const double shx = sh.x, shy = sh.y, shz = sh.z, ftx = ft.x, fty = ft.y, ftz = ft.z;
     b.shx[l] = shx;
     b.shy[l] = shy;
     b.shz[l] = shz;
