@@ -183,18 +183,15 @@ SurrogateCheck check_surrogate(const plant::dem::SurrogateTable& table,
   std::vector<double> rm, tm, rp, tp;
   for (const auto& r : records) {
     if (!r.seedling.present) continue;
-    const auto v = table.eval({r.conditions.insertion_depth_mm, r.conditions.clamp_start_depth_mm,
-                               r.conditions.insertion_speed_mm_s, r.seedling.moisture_pct,
-                               r.seedling.root_binding});
-    // The same clamps as SurrogatePlugModel::pick().
+    const auto v = table.read(r.conditions, r.seedling);
     rm.push_back(r.outcome.mass_lost_fraction);
-    tm.push_back(std::clamp(v[2], 0.0, 1.0));
+    tm.push_back(v[2]);
     rp.push_back(r.outcome.pull_out_force_n);
-    tp.push_back(std::max(v[3], 0.0));
+    tp.push_back(v[3]);
     c.recorded_lifted += r.outcome.lifted ? 1 : 0;
     c.recorded_broken += r.outcome.broken ? 1 : 0;
-    c.table_lifted += std::clamp(v[0], 0.0, 1.0);
-    c.table_broken += std::clamp(v[1], 0.0, 1.0);
+    c.table_lifted += v[0];
+    c.table_broken += v[1];
   }
   c.picks = static_cast<int>(rm.size());
   if (c.picks == 0) return c;

@@ -34,7 +34,7 @@ PickRecord load_pick_record(const std::string& path, int line);
 std::vector<std::pair<PickRecord, std::string>> load_pick_records(const std::string& path);
 
 /// How a surrogate table reads the cells that another model (the DEM) decided: the table is
-/// evaluated at each record's conditions and seedling, as SurrogatePlugModel::pick() does.
+/// read at each record's conditions and seedling (SurrogateTable::read, as the model does).
 struct SurrogateCheck {
   int picks = 0;                                     ///< records with a seedling
   double recorded_mass_lost = 0.0, table_mass_lost = 0.0;  ///< means, fraction

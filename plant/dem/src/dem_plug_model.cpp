@@ -191,18 +191,25 @@ SurrogatePlugModel SurrogatePlugModel::load(const std::string& path) {
   return SurrogatePlugModel(SurrogateTable::from_json(rowfeed::hal::load_json_file(path)));
 }
 
+std::array<double, 5> SurrogateTable::read(const plant::PickConditions& c, const plant::Seedling& s) const {
+  auto v = eval({c.insertion_depth_mm, c.clamp_start_depth_mm, c.insertion_speed_mm_s, s.moisture_pct,
+                 s.root_binding});
+  for (const int k : {0, 1, 2, 4}) v[static_cast<std::size_t>(k)] = std::clamp(v[static_cast<std::size_t>(k)], 0.0, 1.0);
+  v[3] = std::max(v[3], 0.0);
+  return v;
+}
+
 plant::PickOutcome SurrogatePlugModel::pick(const plant::PickConditions& c, const plant::Seedling& s) {
   plant::PickOutcome o;
   if (!s.present) return o;
-  const auto v = table_.eval({c.insertion_depth_mm, c.clamp_start_depth_mm, c.insertion_speed_mm_s,
-                              s.moisture_pct, s.root_binding});
+  const auto v = table_.read(c, s);
   SplitMix64 rng{s.seed ^ 0x5A11E6A7Eull};
   const double u1 = rng.uniform(), u2 = rng.uniform();
   o.lifted = u1 < v[0];
   o.broken = o.lifted && u2 < std::clamp(v[1] / std::max(v[0], 1e-9), 0.0, 1.0);
-  o.mass_lost_fraction = std::clamp(v[2], 0.0, 1.0);
-  o.pull_out_force_n = std::max(v[3], 0.0);
-  o.root_damage = std::clamp(v[4], 0.0, 1.0);
+  o.mass_lost_fraction = v[2];
+  o.pull_out_force_n = v[3];
+  o.root_damage = v[4];
   return o;
 }
 

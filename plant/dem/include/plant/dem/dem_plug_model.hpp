@@ -54,6 +54,10 @@ struct SurrogateTable {
   nlohmann::json to_json() const;
   static SurrogateTable from_json(const nlohmann::json& j);  ///< throws ConfigError
   std::array<double, 5> eval(const std::array<double, kSurrogateAxes>& at) const;
+  /// The table read for one pick: eval() at the conditions' depth, clamp start and speed and
+  /// the seedling's moisture and root binding, each output clamped to its range (p_lifted,
+  /// p_broken, mass lost and root damage to [0, 1], pull-out to >= 0 N).
+  std::array<double, 5> read(const plant::PickConditions& c, const plant::Seedling& s) const;
 };
 
 class SurrogatePlugModel : public plant::PlugModel {
