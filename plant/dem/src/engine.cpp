@@ -800,14 +800,16 @@ void Engine::compute_forces() {
     }
     lanes_w = 0;
   };
+  // A contact apart has no spring (written only when it had one).
+  auto clear_spring = [&](std::size_t hk) {
+    double* h = &wall_shear_[3 * hk];
+    if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
+  };
   // n points from the wall into the particle.
   auto wall_contact = [&](std::size_t i, std::size_t obj, Vec3 nv, double overlap, double r_eff,
                           Vec3 wall_vel, const PairLaw& law, double cohesion_area_m2) {
     const std::size_t hk = obj * n + i;
-    if (overlap <= 0.0) {
-      wall_shear_[3 * hk] = wall_shear_[3 * hk + 1] = wall_shear_[3 * hk + 2] = 0.0;
-      return;
-    }
+    if (overlap <= 0.0) return clear_spring(hk);
     const int l = lanes_w++;
     wb.hk[l] = hk;
     wb.obj[l] = obj;
@@ -841,11 +843,10 @@ void Engine::compute_forces() {
       const double dist = pl.n.x * x[i] + pl.n.y * y[i] + pl.n.z * z[i] - pl.offset_m;
       const double ov = r[i] - dist;
       if (ov <= 0.0) {
-        double* h = &wall_shear_[3 * (p * n + i)];
-        if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
+        clear_spring(p * n + i);
         return ov;
       }
-      const double area = ov > 0 ? kPi * (r[i] * r[i] - dist * dist) : 0.0;
+      const double area = kPi * (r[i] * r[i] - dist * dist);
       wall_contact(i, p, pl.n, ov, r[i], pl.vel_m_s, pc_, area);
       return ov;
     };
@@ -928,12 +929,10 @@ void Engine::compute_forces() {
       if (collect && !(xi < bx0 - margin || xi > bx1 + margin || yi < by0 - margin ||
                        yi > by1 + margin || zi < bz0 - margin || zi > bz1 + margin))
         list.near.push_back(static_cast<int>(i));
-      if (!cp.active || xi < bx0 || xi > bx1 || yi < by0 || yi > by1 || zi < bz0 || zi > bz1) {
-        double* h = &wall_shear_[3 * (obj * n + i)];
-        if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
-        continue;
-      }
-      touch(i);
+      if (!cp.active || xi < bx0 || xi > bx1 || yi < by0 || yi > by1 || zi < bz0 || zi > bz1)
+        clear_spring(obj * n + i);
+      else
+        touch(i);
     }
     list.valid = collect;
     list.build = builds_;
