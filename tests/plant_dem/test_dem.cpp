@@ -240,6 +240,33 @@ TEST_CASE("a needle moving into a free particle throws it off at (1 + e) times i
   }
 }
 
+TEST_CASE("spin inertia x3: the grip at 0.2 T_R is that of a twice finer step, physical spin is not") {
+  // The spins the tangential springs drive are the plug's fastest modes (omega^2 3.2x the
+  // normal modes'); under-resolved at 0.2 T_R they heat the packing, which then holds the
+  // needles with half the force. Summed over three bond draws of the small plug (14 Dec:
+  // physical spin 0.2 / 0.1 T_R = 0.32, default / physical at 0.1 T_R = 0.90).
+  auto grip = [](double spin_scale, double dt_fraction) {
+    PlugSetup s;
+    s.params = small_plug();
+    s.params.rotational_inertia_scale = spin_scale;
+    s.params.dt_fraction_of_rayleigh = dt_fraction;
+    s.params.drop_open_s = 0.0;
+    s.params.lift_clearance_mm = 0.0;
+    s.packing = small_packing();
+    double sum = 0.0;
+    for (std::uint64_t seed : {1, 2, 3}) {
+      s.seedling.seed = seed;
+      sum += run_pick(s, short_pick(2.0)).grip_force_n;
+    }
+    return sum;
+  };
+  const double fine = grip(1.0, 0.1);
+  CHECK(grip(1.0, 0.2) < 0.6 * fine);
+  const double dflt = grip(DemParams{}.rotational_inertia_scale, DemParams{}.dt_fraction_of_rayleigh);
+  CHECK(dflt > 0.75 * fine);
+  CHECK(dflt < 1.3 * fine);
+}
+
 TEST_CASE("a settled packing: solid fraction in the random-packing band, same seed same bits") {
   const Packing a = fill_cell(small_plug(), CellGeometry::for_tray(72), 7);
   // Peer LIGGGHTS packing of the same cell: 0.531. Coarse cohesive frictional spheres with

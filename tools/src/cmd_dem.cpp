@@ -237,10 +237,10 @@ void run_dem(const DemOptions& o) {
     create_vtk_dir(o.vtk_dir);
     setup.vtk_dir = o.vtk_dir;
   }
-  std::printf("time step %.3g s = %.3f x Rayleigh time %.3g s (r = %.3f mm, inertia x%g)\n",
+  std::printf("time step %.3g s = %.3f x Rayleigh time %.3g s (r = %.3f mm, inertia x%g, spin inertia x%g)\n",
               params.dt_s > 0 ? params.dt_s : params.dt_fraction_of_rayleigh * tr,
               params.dt_s > 0 ? params.dt_s / tr : params.dt_fraction_of_rayleigh, tr, pk.r_min_mm,
-              params.inertia_scale);
+              params.inertia_scale, params.rotational_inertia_scale);
   t0 = Clock::now();
   dem::PickResult r = dem::run_pick(setup, c);
   r.wall_s = seconds_since(t0);

@@ -329,7 +329,7 @@ void Engine::set_particles(const std::vector<double>& px, const std::vector<doub
     weight_[i] = params_.gravity_m_s2 * mass;
     m[i] = params_.inertia_scale * mass;
     inv_m[i] = 1.0 / m[i];
-    inv_i[i] = 1.0 / (0.4 * m[i] * r[i] * r[i]);
+    inv_i[i] = 1.0 / (0.4 * params_.rotational_inertia_scale * m[i] * r[i] * r[i]);
     r_min = std::min(r_min, r[i]);
     r_max_ = std::max(r_max_, r[i]);
   }

@@ -111,7 +111,7 @@ DemParams dem_params_from_json(const nlohmann::json& j) {
   check_keys(j, "",
              {"particle", "needle", "cell", "particle_particle", "particle_needle",
               "particle_cell", "gravity_m_s2", "target_particles", "radius_ratio",
-              "radius_min_mm", "expected_solid_fraction", "dt_fraction_of_rayleigh", "dt_s", "fill_dt_fraction_of_rayleigh", "inertia_scale",
+              "radius_min_mm", "expected_solid_fraction", "dt_fraction_of_rayleigh", "dt_s", "fill_dt_fraction_of_rayleigh", "inertia_scale", "rotational_inertia_scale",
               "skin_mm", "fill_fall_s", "fill_rest_s", "fill_overfill", "bond_gap_factor",
               "bond_probability", "bond_radius_factor", "bond_modulus_pa", "bond_shear_ratio",
               "bond_tensile_pa", "bond_shear_pa", "bond_damping_ratio", "wall_adhesion_j_m3", "wall_pull_off_n", "moisture_optimum_pct",
@@ -132,6 +132,7 @@ DemParams dem_params_from_json(const nlohmann::json& j) {
   read(j, "", "dt_s", p.dt_s, 0.0, 1e-3);
   read(j, "", "fill_dt_fraction_of_rayleigh", p.fill_dt_fraction_of_rayleigh, 0.001, 0.5);
   read(j, "", "inertia_scale", p.inertia_scale, 1.0, 100.0);
+  read(j, "", "rotational_inertia_scale", p.rotational_inertia_scale, 1.0, 100.0);
   read(j, "", "skin_mm", p.skin_mm, 0.0, 10.0);
   read(j, "", "fill_fall_s", p.fill_fall_s, 0.01, 5.0);
   read(j, "", "fill_rest_s", p.fill_rest_s, 0.0, 5.0);

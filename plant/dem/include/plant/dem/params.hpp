@@ -60,6 +60,14 @@ struct DemParams {
   /// Density scaling of the particles' inertia only (their weight stays rho g V): the
   /// quasi-static speed-up of DEM practice, dt grows with its square root. 1 = physical.
   double inertia_scale = 1.0;
+  /// Scaling of the particles' moment of inertia only (on top of inertia_scale; the
+  /// translation and the weight keep the physical mass). The fastest modes of the plug are
+  /// spins driven by the tangential springs: k_t / k_n = 6 G* / E* = 1.29 (Table 6's nu) acting
+  /// at the lever r on I = 0.4 m r^2 gives omega_spin^2 = 2.5 * 1.29 = 3.2 x the normal mode's,
+  /// so at 0.2 T_R they were under-resolved and heated the packing (grip force half the
+  /// converged value). 3 brings them to the normal modes' speed; results then equal those at
+  /// 0.1 T_R with physical inertia (docs/dem.md, time step). 1 = physical (0.4 m r^2).
+  double rotational_inertia_scale = 3.0;
   /// Filling's own step (cached, so it need not be fast): a pick's dt can change on the
   /// same packing.
   double fill_dt_fraction_of_rayleigh = 0.2;
