@@ -290,6 +290,7 @@ void bench_dem(const BenchDemOptions& o) {
     // phase runs at the peers' dt = 2e-6 s.
     p.dt_fraction_of_rayleigh = 0.13;
     p.skin_mm = 0.2;
+    p.rotational_inertia_scale = 1.0;  // LIGGGHTS' spheres spin with 0.4 m r^2
     p.cell.poisson = 0.35;
     p.cell.shear_modulus_pa = 3.3e9 / (2 * 1.35);
     p.fill_fall_s = 0.125;
