@@ -28,7 +28,11 @@ struct Recipe {
   double rate_per_min = 24.0;  ///< picks (rows) per minute; sets the cycle period
 
   // Claw timing (seed 000 §3): the arm lowers until the retracted tips are clamp_start_mm
-  // inside the plug (C_i), then the push rod extends until they reach insertion_depth_mm (I_d).
+  // inside the plug (C_i), then the push rod extends by insertion_depth_mm - clamp_start_mm
+  // (I_d is the aim at one mm of tip depth per mm of stroke). The claw linkage is not 1:1:
+  // the tips the plant reports reach 37.7 mm for the 72-cell recipe's 38 / -11, and 37.2 mm,
+  // 3 mm past the aim, for 34 / -4 (stroke ending near mid travel); the pick record's
+  // insertion_depth_mm is the depth reached.
   double insertion_depth_mm = 34.0;
   double clamp_start_mm = 4.0;
   double rod_coast_mm = 0.0;     ///< stop the rod this much early (its motor runs on)
