@@ -419,3 +419,19 @@ TEST_CASE("DEM params from JSON name the bad key") {
   CHECK_THROWS_WITH(dem_params_from_json({{"particle", {{"poisson", "x"}}}}),
                     Catch::Contains("particle.poisson") && Catch::Contains("number"));
 }
+
+TEST_CASE("config/dem_fast.json: a coarse plug whose roots' wall pull-off keeps the default's per area") {
+  std::ifstream in(std::string(ROWFEED_SOURCE_DIR) + "/config/dem_fast.json");
+  REQUIRE(in);
+  const DemParams fast = dem_params_from_json(nlohmann::json::parse(in));
+  const DemParams dflt;
+  const CellGeometry cell = CellGeometry::for_tray(72);
+  // Fewer particles touch the wall as they grow (~1/r^2), so the pull-off per contact scales
+  // with r^2 (docs/dem.md, Speed): 0.1 N x (1.528 / 1.059)^2 = 0.208 N.
+  const double area_ratio = std::pow(fast.r_min_mm(cell) / dflt.r_min_mm(cell), 2);
+  CHECK(fast.wall_pull_off_n == Approx(dflt.wall_pull_off_n * area_ratio).epsilon(0.01));
+  CHECK(fast.target_particles < dflt.target_particles / 2);
+  // Same step rule: the coarse plug's step grows with its smallest radius.
+  CHECK(fast.dt_fraction_of_rayleigh == dflt.dt_fraction_of_rayleigh);
+  CHECK(fast.rotational_inertia_scale == dflt.rotational_inertia_scale);
+}
