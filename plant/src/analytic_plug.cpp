@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
@@ -28,6 +29,29 @@ double plug_mean_compression_force_n(double x) {
 double grip_force_n(double f_n, double s_j_mm2, double alpha_deg, double mu, double s_y_mm2) {
   const double a = alpha_deg * kDeg;
   return 2.0 * f_n * s_j_mm2 * (mu * std::cos(a) + std::sin(a)) / s_y_mm2;
+}
+
+double hu2022_compression_force_n(double x) {
+  return 0.06502 * x * x * x - 0.6742 * x * x + 3.602 * x - 0.7548;
+}
+
+ClampingRequirement clamping_requirement(double depth_mm, const ClampingRequirementParams& p) {
+  ClampingRequirement r;
+  r.grip_area_mm2 = 135.0 + 5.0 * (depth_mm - 27.0);
+  if (!(r.grip_area_mm2 > 0.0)) throw std::invalid_argument("clamping_requirement: depth gives no grip area");
+  const double a = p.clamp_angle_deg * kDeg;
+  r.compression_force_n =
+      p.pull_out_n * p.compressed_area_mm2 / (2.0 * r.grip_area_mm2 * (p.friction * std::cos(a) + std::sin(a)));
+  // Eq. (3) rises monotonically (its slope is at least 1.27 N/mm), so bisection finds the one root.
+  double lo = 0.0, hi = 15.0;
+  if (!(hu2022_compression_force_n(hi) >= r.compression_force_n) || !(r.compression_force_n > 0.0))
+    throw std::invalid_argument("clamping_requirement: F_1 outside eq. (3) on 0-15 mm");
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (hu2022_compression_force_n(mid) < r.compression_force_n ? lo : hi) = mid;
+  }
+  r.deformation_mm = 0.5 * (lo + hi);
+  return r;
 }
 
 AnalyticPlugParams AnalyticPlugParams::from_json(const nlohmann::json& j, const std::string& where) {

@@ -63,6 +63,33 @@ TEST_CASE("seed 001 eq. 13: 7.8 mm of clamping deformation holds its 2.5 N", "[p
   CHECK(lo == Approx(7.8).margin(0.05));
 }
 
+TEST_CASE("HU et al. 2022 Table 1: clamping force and deformation against insertion depth",
+          "[plant][plug][analytic]") {
+  // The table as printed: depth mm, F_1 N (2 decimals), x mm (3 decimals).
+  struct Row { double depth, f1, x; };
+  const Row table[] = {{27, 26.12, 9.222}, {28, 25.18, 9.099}, {29, 24.31, 8.980}, {30, 23.51, 8.868},
+                       {31, 22.74, 8.756}, {32, 22.03, 8.647}, {33, 21.37, 8.546}, {34, 20.74, 8.444},
+                       {35, 20.15, 8.347}, {36, 19.59, 8.251}};
+  for (const Row& r : table) {
+    INFO("depth " << r.depth << " mm");
+    const ClampingRequirement c = clamping_requirement(r.depth);
+    CHECK(c.grip_area_mm2 == Approx(135.0 + 5.0 * (r.depth - 27.0)));
+    // One unit of the printed last digit: the printed F_1 A_1 products spread over +-0.9 N mm^2,
+    // more than one constant can meet to half a unit.
+    CHECK(c.compression_force_n == Approx(r.f1).margin(0.01));
+    // Three units: the table's own F_1-x pairs disagree with eq. (3) by up to 1.6 units, and
+    // our F_1's 0.006 N from the printed one moves x by 0.8 more.
+    CHECK(c.deformation_mm == Approx(r.x).margin(0.003));
+    CHECK(hu2022_compression_force_n(c.deformation_mm) == Approx(c.compression_force_n).epsilon(1e-9));
+  }
+  // With the Table 2 angle (11 deg) the same pull-out needs 38 % less clamping force.
+  ClampingRequirementParams table2;
+  table2.clamp_angle_deg = 11.0;
+  CHECK(clamping_requirement(34.0, table2).compression_force_n / clamping_requirement(34.0).compression_force_n ==
+        Approx(0.4365 / 0.7012).epsilon(2e-3));
+  CHECK_THROWS(clamping_requirement(0.0));
+}
+
 TEST_CASE("the analytic plug: grip from the needles' real convergence", "[plant][plug][analytic]") {
   AnalyticPlugModel m;
   const auto c = full_stroke_path(11.0);  // the 72-cell recipe: rod starts 11 mm above

@@ -48,6 +48,31 @@ double plug_mean_compression_force_n(double x_tip_mm);
 double grip_force_n(double compression_force_n, double grip_area_mm2, double alpha_deg, double friction,
                     double compressed_area_mm2);
 
+/// HU et al. 2022 eqs. (2)-(3) solved for what a pick needs: the clamping force F_1 and the
+/// clamping deformation x that hold the largest measured pull-out force at insertion depth
+/// I_d (its Table 1). F = 2 F_1 A_1 (mu cos a' + sin a') / A_2, F_1 = 0.06502 x^3 - 0.6742 x^2
+/// + 3.602 x - 0.7548, A_1 = 135 + 5 (I_d - 27) mm^2 (135-180 mm^2 for 27-36 mm).
+struct ClampingRequirementParams {
+  double pull_out_n = 2.443;           ///< HU 2022: the largest pull-out force measured
+  double compressed_area_mm2 = 1260.0; ///< A_2, HU 2022 (the plug's largest section)
+  double friction = 0.52;              ///< mu, HU 2022
+  /// a', inferred: HU 2022 does not print the angle it used in eq. (2). Its Table 1 has
+  /// F_1 A_1 = 3525.6 +- 0.9 N mm^2 at every depth, i.e. mu cos a' + sin a' = 0.4365, which
+  /// mu = 0.52 gives at a' = -4.688 deg (the least-squares fit to its ten rows). Its Table 2
+  /// angle (11 deg) would give 0.701, and F_1 38 % lower than printed.
+  double clamp_angle_deg = -4.688;
+};
+struct ClampingRequirement {
+  double grip_area_mm2 = 0.0;        ///< A_1
+  double compression_force_n = 0.0;  ///< F_1, the force the plug must resist
+  double deformation_mm = 0.0;       ///< x, the clamping deformation that gives F_1 (eq. 3)
+};
+/// Throws std::invalid_argument when the depth gives no grip area or F_1 is beyond eq. (3)'s
+/// reach below 15 mm of deformation.
+ClampingRequirement clamping_requirement(double insertion_depth_mm, const ClampingRequirementParams& p = {});
+/// HU 2022 eq. (3), N: F_1(x), x in mm.
+double hu2022_compression_force_n(double x_mm);
+
 class AnalyticPlugModel : public PlugModel {
  public:
   explicit AnalyticPlugModel(AnalyticPlugParams p = {}) : p_(p) {}
