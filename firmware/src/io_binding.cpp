@@ -46,7 +46,7 @@ IoBinding::IoBinding(hal::Backend& backend, ProcessImage& image, std::vector<std
       case hal::Area::input:
         if (!is_bit) break;
         if (auto* d = backend_.digital_input(s.name)) {
-          digital_in_.push_back({s.address, d});
+          digital_in_.push_back({s.address, d, s.input_filter});
         } else {
           missing.push_back("digital input " + s.name + " (" + s.address.str() + ")");
         }
@@ -98,7 +98,22 @@ IoBinding::~IoBinding() = default;
 
 void IoBinding::read(Duration now, Duration period) {
   backend_.read(now, period);
-  for (const auto& in : digital_in_) image_.set_bit(in.address, in.device->value());
+  for (auto& in : digital_in_) {
+    const bool raw = in.device->value();
+    if (first_read_ || raw == in.filtered) {
+      in.filtered = raw;
+      in.pending = false;
+    } else if (!in.pending) {
+      in.pending = true;
+      in.since = now;
+    }
+    if (in.pending && now - in.since >= in.filter) {
+      in.filtered = raw;
+      in.pending = false;
+    }
+    image_.set_bit(in.address, in.filtered);
+  }
+  first_read_ = false;
   for (const auto& in : analog_in_) image_.set_real(in.address, in.device->value());
 }
 

@@ -1,6 +1,7 @@
 #include "hal/symbol_table.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include <nlohmann/json.hpp>
 
@@ -122,6 +123,19 @@ SymbolTable SymbolTable::from_json(const nlohmann::json& j, const std::string& o
       if (v.is_boolean()) s.safe_value = v.get<bool>() ? 1.0 : 0.0;
       else if (v.is_number()) s.safe_value = v.get<double>();
       else throw ConfigError(w + ": key \"safe\" must be a boolean or a number");
+    }
+    if (e.contains("filter_ms")) {
+      if (s.address.area != Area::input || s.type != DataType::BOOL)
+        throw ConfigError(w + ": key \"filter_ms\" is only for digital inputs");
+      const auto& v = e["filter_ms"];
+      const auto* choice = std::end(Symbol::kInputFilterChoicesMs);
+      if (v.is_number())
+        choice = std::find_if(std::begin(Symbol::kInputFilterChoicesMs), std::end(Symbol::kInputFilterChoicesMs),
+                              [x = v.get<double>()](double c) { return std::abs(x - c) < 1e-9; });
+      if (choice == std::end(Symbol::kInputFilterChoicesMs))
+        throw ConfigError(w + ": key \"filter_ms\": expected one of 0, 0.2, 0.4, 0.8, 1.6, 3.2, 6.4, 12.8 "
+                              "(the S7-200 SMART's input filter times; 0 = none)");
+      s.input_filter = std::chrono::microseconds(static_cast<std::int64_t>(std::lround(*choice * 1000.0)));
     }
     try {
       table.add(std::move(s));

@@ -141,3 +141,88 @@ TEST_CASE("io binding: axes and backend reset", "[io]") {
   CHECK(rig.backend.deactivations == 1);
   CHECK(rig.backend.activations == 1);
 }
+
+TEST_CASE("io binding: input filters hold back a change until it has lasted the filter time",
+          "[io][filter]") {
+  // I_H_HOME has no filter_ms: the S7-200 SMART default, 6.4 ms. I_START is set to 0.2 ms.
+  auto j = nlohmann::json::parse(R"({"symbols": [
+    {"name": "I_H_HOME", "address": "I0.0", "type": "BOOL"},
+    {"name": "I_START",  "address": "I1.2", "type": "BOOL", "filter_ms": 0.2},
+    {"name": "I_ESTOP_OK", "address": "I1.4", "type": "BOOL", "filter_ms": 0}
+  ]})");
+  const auto table = hal::SymbolTable::from_json(j, "t");
+  CHECK(table.at("I_H_HOME").input_filter == 6400us);
+  FakeBackend backend;
+  backend.populate(table, {});
+  ProcessImage img(table);
+  IoBinding io(backend, img, {});
+  auto& home = backend.din["I_H_HOME"]->v;
+  auto& start = backend.din["I_START"]->v;
+  auto& estop = backend.din["I_ESTOP_OK"]->v;
+  io.read(0ms, 1ms);  // the first read takes every input as it is
+  CHECK_FALSE(img.bit("I_H_HOME").get());
+
+  // A 3 ms pulse (a contact chattering) never reaches the image.
+  home = true;
+  for (int ms = 1; ms <= 3; ++ms) {
+    io.read(Duration(ms * 1ms), 1ms);
+    CHECK_FALSE(img.bit("I_H_HOME").get());
+  }
+  home = false;
+  for (int ms = 4; ms <= 20; ++ms) {
+    io.read(Duration(ms * 1ms), 1ms);
+    CHECK_FALSE(img.bit("I_H_HOME").get());
+  }
+  // A change that lasts: read true at 21..27 ms, taken at the first read 6.4 ms after the first
+  // (28 ms: 7 ms after 21).
+  home = true;
+  for (int ms = 21; ms <= 27; ++ms) {
+    io.read(Duration(ms * 1ms), 1ms);
+    INFO(ms << " ms");
+    CHECK_FALSE(img.bit("I_H_HOME").get());
+  }
+  io.read(28ms, 1ms);
+  CHECK(img.bit("I_H_HOME").get());
+  // One read of the old state starts the count again.
+  home = false;
+  io.read(29ms, 1ms);
+  home = true;
+  io.read(30ms, 1ms);
+  home = false;
+  for (int ms = 31; ms <= 37; ++ms) io.read(Duration(ms * 1ms), 1ms);
+  CHECK(img.bit("I_H_HOME").get());  // 31..37: 6 ms since 31
+  io.read(38ms, 1ms);
+  CHECK_FALSE(img.bit("I_H_HOME").get());
+
+  // 0.2 ms at 1 ms scans: the second read that sees the change; 0: the first.
+  start = true;
+  estop = true;
+  io.read(40ms, 1ms);
+  CHECK_FALSE(img.bit("I_START").get());
+  CHECK(img.bit("I_ESTOP_OK").get());
+  io.read(41ms, 1ms);
+  CHECK(img.bit("I_START").get());
+}
+
+TEST_CASE("symbol table: filter_ms takes the S7-200 SMART's filter times, on digital inputs only",
+          "[io][filter]") {
+  auto table_with = [](const std::string& entry) {
+    return hal::SymbolTable::from_json(nlohmann::json::parse(R"({"symbols": [)" + entry + "]}"),
+                                       "symbols.json");
+  };
+  CHECK(table_with(R"({"name": "I_A", "address": "I0.0", "type": "BOOL", "filter_ms": 12.8})")
+            .at("I_A")
+            .input_filter == 12800us);
+  CHECK(table_with(R"({"name": "I_A", "address": "I0.0", "type": "BOOL", "filter_ms": 0.4})")
+            .at("I_A")
+            .input_filter == 400us);
+  for (const char* bad : {R"({"name": "I_A", "address": "I0.0", "type": "BOOL", "filter_ms": 5})",
+                          R"({"name": "I_A", "address": "I0.0", "type": "BOOL", "filter_ms": -6.4})",
+                          R"({"name": "I_A", "address": "I0.0", "type": "BOOL", "filter_ms": "6.4"})"}) {
+    INFO(bad);
+    CHECK_THROWS_WITH(table_with(bad), Catch::Contains("symbols[0] (I_A)") && Catch::Contains("filter_ms") &&
+                                           Catch::Contains("12.8"));
+  }
+  CHECK_THROWS_WITH(table_with(R"({"name": "Q_A", "address": "Q0.0", "type": "BOOL", "filter_ms": 6.4})"),
+                    Catch::Contains("only for digital inputs"));
+}

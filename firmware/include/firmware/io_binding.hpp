@@ -6,6 +6,11 @@
 /// digital_output, every AQW symbol as analog_output. Byte/word symbols in I/Q are views of
 /// the bound bits and are not bound themselves.
 ///
+/// Input filter: each digital input passes a delay filter before it reaches the I area, as
+/// the input filters of an S7-200 SMART (Symbol::input_filter, per symbol). A new state is
+/// taken once every read for at least the filter time has returned it; a shorter pulse (a
+/// contact bouncing) never reaches the program. The first read takes the input as it is.
+///
 /// Safe state (latched until leave_safe_state()): every output gets its Symbol::safe_value at
 /// each write, whatever the program or a force says; each axis gets stop(decel) once on
 /// entry, and motion commands (move_*, home) through axis() are dropped while safe.
@@ -63,6 +68,10 @@ class IoBinding {
   struct DigitalIn {
     hal::Address address;
     hal::DigitalInput* device;
+    Duration filter;
+    bool filtered = false;  ///< the state the program sees
+    bool pending = false;   ///< the raw input has read !filtered since `since`
+    Duration since{};
   };
   struct AnalogIn {
     hal::Address address;
@@ -91,6 +100,7 @@ class IoBinding {
   std::vector<std::string> axis_names_;
   std::vector<std::unique_ptr<GuardedAxis>> axes_;
   bool safe_ = false;
+  bool first_read_ = true;
 };
 
 }  // namespace rowfeed::firmware

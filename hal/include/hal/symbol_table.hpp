@@ -8,6 +8,10 @@
 ///                 {"name": "Q_ROD_EXTEND", "address": "Q0.4", "type": "BOOL", "safe": false},
 ///                 {"name": "AIW_ROD_MM", "address": "AIW16", "type": "REAL", "unit": "mm"} ]}
 /// `safe` (outputs only) is the state the output takes on any fault; default false / 0.
+/// `filter_ms` (digital inputs only) is the input delay filter the runtime applies before the
+/// program sees the bit, as the S7-200 SMART's configurable input filters: 0.2, 0.4, 0.8, 1.6,
+/// 3.2, 6.4 or 12.8 ms, or 0 for none (an input the remote I/O already filters). Default 6.4 ms,
+/// the S7-200 SMART's factory setting.
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -17,6 +21,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "hal/address.hpp"
+#include "hal/clock.hpp"
 
 namespace rowfeed::hal {
 
@@ -29,6 +34,13 @@ struct Symbol {
   std::string comment;
   std::string unit;          ///< engineering unit of analog values ("mm", "N"), may be empty
   double safe_value = 0.0;   ///< outputs: value on fault (0/1 for BOOL)
+  /// Digital inputs: a change reaches the process image only once the input has read the new
+  /// state for this long without interruption (0: at once).
+  Duration input_filter = kDefaultInputFilter;
+
+  static constexpr Duration kDefaultInputFilter = std::chrono::microseconds(6400);
+  /// The filter times an S7-200 SMART digital input can be set to, plus 0 (none).
+  static constexpr double kInputFilterChoicesMs[] = {0.0, 0.2, 0.4, 0.8, 1.6, 3.2, 6.4, 12.8};
 };
 
 class SymbolTable {
