@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "atomic_file.hpp"
 #include "cmd_dem.hpp"
 #include "commands.hpp"
 #include "hal/config_error.hpp"
@@ -28,6 +29,9 @@ int main(int argc, char** argv) {
   } catch (const rowfeed::hal::ConfigError& e) {
     std::fprintf(stderr, "rowfeed: %s\n", e.what());
     return 2;
+  } catch (const rowfeed::tools::WriteError& e) {
+    std::fprintf(stderr, "rowfeed: %s\n", e.what());  // a run-time failure outside the machine
+    return 4;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rowfeed: error: %s\n", e.what());
     return 2;
