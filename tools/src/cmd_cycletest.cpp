@@ -1,12 +1,14 @@
-// `rowfeed cycletest`: the field trial of seed 000 (its Table 7) in simulation.
+// `rowfeed cycletest`: the field trial of HU et al. 2022 (its Table 7) in simulation.
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 
+#include "atomic_file.hpp"
 #include "commands.hpp"
 #include "cycle_run.hpp"
+#include "seed_study.hpp"
 #include "trace_recorder.hpp"
 
 namespace rowfeed::tools {
@@ -23,11 +25,6 @@ struct Options {
   int seeds = 1;
   bool progress = true;
 };
-
-// seed 000 Table 7: 72-cell cucumber, 2 trays per group.
-struct PaperRow { double rate; int cells, seedlings, s1, s2, s3; double s_pct; };
-constexpr PaperRow kPaper[] = {{16, 144, 138, 0, 1, 0, 99.28}, {20, 144, 140, 1, 0, 2, 97.86},
-                               {24, 144, 141, 1, 0, 4, 96.45}};
 
 nlohmann::json to_json(const RateResult& r) {
   nlohmann::json j = {{"rate_per_min", r.rate_per_min},
@@ -80,6 +77,19 @@ Progress progress_bar(bool enabled, double rate) {
   };
 }
 
+// One bar over every run of a --seeds study, on a terminal only.
+StudyProgress study_progress(bool enabled) {
+  if (!enabled || !isatty(STDERR_FILENO)) return {};
+  return [](int done, int total, double rate, std::uint64_t seed) {
+    const int width = 30;
+    const int filled = total ? width * done / total : width;
+    std::fprintf(stderr, "\r[%.*s%*s] %d/%d runs (%g/min, seed %llu)   ", filled, "##############################",
+                 width - filled, "", done, total, rate, static_cast<unsigned long long>(seed));
+    if (done >= total) std::fprintf(stderr, "\r%*s\r", 75, "");
+    std::fflush(stderr);
+  };
+}
+
 void print_table(const std::vector<RateResult>& rows, const Options& o) {
   std::printf("cycle test: %d-cell trays x %d, seed %llu, plug model %s\n", o.test.tray_cells,
               o.test.trays, static_cast<unsigned long long>(o.test.seed), o.test.plug.c_str());
@@ -91,9 +101,9 @@ void print_table(const std::vector<RateResult>& rows, const Options& o) {
                 r.drop_failures, r.success_pct);
   }
   if (o.test.tray_cells == 72) {
-    std::printf("paper (seed 000 Table 7, 72-cell cucumber, 2 trays per rate):\n");
-    for (const auto& p : kPaper)
-      std::printf("%-9.1f %7.3f %9s %6d %10d %6d %6d %6d %8.2f\n", p.rate, 60.0 / p.rate, "-", p.cells,
+    std::printf("trial (%s, 72-cell cucumber, 2 trays per rate):\n", kTrialSource);
+    for (const auto& p : kTrialTable7)
+      std::printf("%-9.1f %7.3f %9s %6d %10d %6d %6d %6d %8.2f\n", p.rate_per_min, 60.0 / p.rate_per_min, "-", p.cells,
                   p.seedlings, p.s1, p.s2, p.s3, p.s_pct);
   }
   std::printf("S1 not picked, S2 broken plug, S3 missed the cup; S %% = success over seedlings present\n");
@@ -139,45 +149,25 @@ void run(Options& o) {
     std::printf("max rate: %.2f picks/min on the %d-cell recipe (every row in its slot)\n", rate,
                 o.test.tray_cells);
     std::printf("limited by: %s\n", why.empty() ? "-" : why.c_str());
-    if (!o.json_file.empty()) {
-      std::ofstream(o.json_file) << nlohmann::json{{"tray", o.test.tray_cells},
-                                                   {"seed", o.test.seed},
-                                                   {"plug", o.test.plug},
-                                                   {"max_rate_per_min", rate},
-                                                   {"limited_by", why}}
-                                        .dump(2)
-                                 << "\n";
-    }
+    if (!o.json_file.empty())
+      write_file_atomic(o.json_file, nlohmann::json{{"tray", o.test.tray_cells},
+                                                    {"seed", o.test.seed},
+                                                    {"plug", o.test.plug},
+                                                    {"max_rate_per_min", rate},
+                                                    {"limited_by", why}}
+                                             .dump(2) +
+                                         "\n");
     return;
   }
   if (o.seeds > 1) {
-    std::printf("%d seeds from %llu, %d-cell trays x %d: mean over seeds\n", o.seeds,
-                static_cast<unsigned long long>(o.test.seed), o.test.tray_cells, o.test.trays);
-    std::printf("%-9s %9s %8s %8s %8s %8s\n", "rate/min", "mean S %", "min S %", "S1/run", "S2/run", "S3/run");
-    nlohmann::json jr = nlohmann::json::array();
-    for (double rate : o.rates) {
-      double sum = 0, mn = 100, s1 = 0, s2 = 0, s3 = 0;
-      for (int k = 0; k < o.seeds; ++k) {
-        CycleTestOptions t = o.test;
-        t.seed = o.test.seed + static_cast<std::uint64_t>(k);
-        const RateResult r = run_cycle_test(o.common, t, rate);
-        sum += r.success_pct;
-        mn = std::min(mn, r.success_pct);
-        s1 += r.pick_failures;
-        s2 += r.broken;
-        s3 += r.drop_failures;
-      }
-      const double n = o.seeds;
-      std::printf("%-9.1f %9.2f %8.2f %8.2f %8.2f %8.2f\n", rate, sum / n, mn, s1 / n, s2 / n, s3 / n);
-      jr.push_back({{"rate_per_min", rate}, {"mean_success_pct", sum / n}, {"min_success_pct", mn},
-                    {"pick_failures_per_run", s1 / n}, {"broken_per_run", s2 / n},
-                    {"drop_failures_per_run", s3 / n}});
+    const SeedStudy study = run_seeds(o.common, o.test, o.rates, o.seeds, study_progress(o.progress));
+    std::fputs(format_seed_study(study).c_str(), stdout);
+    std::fflush(stdout);
+    if (!o.json_file.empty()) write_file_atomic(o.json_file, to_json(study).dump(2) + "\n");
+    if (const int n = study.alarmed(); n > 0) {
+      std::fprintf(stderr, "rowfeed: %d of %d runs stopped on an alarm\n", n, study.total_runs());
+      throw CLI::RuntimeError(3);
     }
-    if (!o.json_file.empty())
-      std::ofstream(o.json_file) << nlohmann::json{{"tray", o.test.tray_cells}, {"seed", o.test.seed},
-                                                   {"seeds", o.seeds}, {"plug", o.test.plug}, {"rates", jr}}
-                                        .dump(2)
-                                 << "\n";
     return;
   }
   std::ofstream picks;
@@ -202,9 +192,7 @@ void run(Options& o) {
     nlohmann::json j = {{"tray", o.test.tray_cells}, {"seed", o.test.seed}, {"plug", o.test.plug},
                         {"trays", o.test.trays}, {"rates", nlohmann::json::array()}};
     for (const auto& r : results) j["rates"].push_back(to_json(r));
-    std::ofstream out(o.json_file);
-    if (!out) throw hal::ConfigError("--json " + o.json_file + ": cannot write");
-    out << j.dump(2) << "\n";
+    write_file_atomic(o.json_file, j.dump(2) + "\n");
   }
   for (const auto& r : results)
     if (r.alarm) throw CLI::RuntimeError(3);
@@ -225,7 +213,7 @@ void register_cycletest(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--trays", o->test.trays, "trays per rate")->check(CLI::Range(1, 100))->capture_default_str();
   cmd->add_option("--seed", o->test.seed, "seed of the run's one random generator")->capture_default_str();
-  cmd->add_option("--seeds", o->seeds, "run this many seeds (seed, seed+1, ...) and report means")
+  cmd->add_option("--seeds", o->seeds, "run this many seeds (seed, seed+1, ...): means, pooled figures with 95 % intervals beside the trial; alarmed runs apart")
       ->check(CLI::Range(1, 1000));
   cmd->add_option("--dem-params", o->test.dem_params_file, "--plug dem: DEM parameters, JSON (keys of DemParams, e.g. inertia_scale)");
   cmd->add_option("--plug", o->test.plug, "plug model: analytic, dem (particles, slow), surrogate (table fitted from dem)")
