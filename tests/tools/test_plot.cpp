@@ -94,7 +94,7 @@ TEST_CASE("plot timing: one lane per step, in the order the cycle runs them") {
 TEST_CASE("plot rates and traymap from a cycle test") {
   const auto rates = make_plot(common(), "rates", "", 72, 1, 1, {16, 24}, 0);
   CHECK(has(rates, ">picking rate (rows per minute)</text>"));
-  CHECK(has(rates, ">seed 000 Table 7</text>"));
+  CHECK(has(rates, ">HU et al. 2022 Table 7</text>"));
   check_renders(rates, "rates");
   const auto map = make_plot(common(), "traymap", "", 72, 1, 1, {}, 20);
   // A 72-cell tray is 12 rows x 6 columns: 72 cells plus the legend's 5 swatches.

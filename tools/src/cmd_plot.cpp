@@ -1,15 +1,18 @@
 // `rowfeed plot`: SVG pictures of simulated runs: needle tip and tip gap over a cycle (the
-// counterpart of seed 000 Figs. 7-8), a timing diagram of one cycle, rates against picks per
-// minute (seed 000 Table 7), and the tray map of one test.
+// counterpart of HU et al. 2022 Figs. 7-8), a timing diagram of one cycle, rates against picks per
+// minute (HU et al. 2022 Table 7; from a `cycletest --seeds` JSON the pooled figures with their
+// 95 % Wilson intervals as error bars), and the tray map of one test.
 #include <cstdio>
 #include <fstream>
 #include <map>
 #include <sstream>
 
+#include "atomic_file.hpp"
 #include "commands.hpp"
 #include "cycle_run.hpp"
 #include "plant/claw.hpp"
 #include "plot_svg.hpp"
+#include "seed_study.hpp"
 #include "stepper_feeder.hpp"
 
 namespace rowfeed::tools {
@@ -74,8 +77,8 @@ std::string needle_svg(const PlotOptions& o) {
   z.refs.push_back({0.0, "tray top", "#555"});
   Panel g;
   g.y_label = "tip distance (mm)";
-  g.series.push_back(series(c, &CycleSample::tip_gap_mm, "this claw (seed 001)", "#d62728"));
-  Series paper{"seed 000 claw, same stroke", "#2ca02c", {}, true, false};
+  g.series.push_back(series(c, &CycleSample::tip_gap_mm, "this claw (TIAN et al. 2023)", "#d62728"));
+  Series paper{"HU et al. 2022 claw, same stroke", "#2ca02c", {}, true, false};
   for (std::size_t i = 0; i < c.size(); i += 5)
     paper.points.emplace_back(c[i].t_s, plant::seed000::finger_tip_distance_mm(c[i].rod_mm));
   g.series.push_back(paper);
@@ -147,15 +150,83 @@ nlohmann::json load_or_run(const PlotOptions& o, const std::vector<double>& rate
   return j;
 }
 
+/// A `cycletest --seeds` JSON: the pooled fractions of the completed runs with their Wilson
+/// intervals as error bars, the trial's beside them (shifted right a little) with theirs.
+std::string pooled_rates_svg(const nlohmann::json& j, const std::string& from) {
+  // rate["pooled" or "trial"][name] when it is there (null: no completed run, no trial).
+  auto figure = [&from](const nlohmann::json& rate, const char* group, const char* name) -> const nlohmann::json* {
+    if (!rate.contains(group) || !rate.at(group).is_object()) return nullptr;
+    const auto& parent = rate.at(group);
+    if (!parent.contains(name) || parent.at(name).is_null()) return nullptr;
+    const auto& x = parent.at(name);
+    for (const char* k : {"fraction", "lo", "hi"})
+      if (!x.contains(k) || !x.at(k).is_number())
+        throw hal::ConfigError("plot rates: " + from + ": " + name + " has no number '" + k + "'");
+    return &x;
+  };
+  struct Fig { const char* name; const char* label; const char* colour; double dx; };
+  const Fig success{"S", "success (S)", "#2ca02c", 0.0};
+  const Fig failures[] = {{"S1", "not picked (S1)", "#ff7f0e", -0.3},
+                          {"S2", "broken (S2)", "#d62728", 0.0},
+                          {"S3", "missed cup (S3)", "#9467bd", 0.3}};
+  constexpr double kTrialDx = 0.12;  // the trial's point just right of the simulated one
+  bool any_trial = false;
+  auto add = [&](const Fig& fg, std::vector<Series>& sim_out, std::vector<Series>& trial_out) {
+    // A line through the simulated points, filled markers with the error bars on them.
+    Series sim{fg.label, fg.colour, {}, false, false}, dots{"", fg.colour, {}, false, true};
+    Series trial{"", fg.colour, {}, true, true};
+    for (const auto& r : j.at("rates")) {
+      const double x = r.at("rate_per_min").get<double>();
+      if (const auto* p = figure(r, "pooled", fg.name)) {
+        sim.points.emplace_back(x + fg.dx, 100 * p->at("fraction").get<double>());
+        dots.y_err.emplace_back(100 * p->at("lo").get<double>(), 100 * p->at("hi").get<double>());
+      }
+      if (const auto* t = figure(r, "trial", fg.name)) {
+        any_trial = true;
+        trial.points.emplace_back(x + fg.dx + kTrialDx, 100 * t->at("fraction").get<double>());
+        trial.y_err.emplace_back(100 * t->at("lo").get<double>(), 100 * t->at("hi").get<double>());
+      }
+    }
+    dots.points = sim.points;
+    sim_out.push_back(sim);
+    sim_out.push_back(dots);
+    if (!trial.points.empty()) trial_out.push_back(trial);
+  };
+  Panel s, f;
+  s.y_label = "success (% of seedlings)";
+  f.y_label = "failures (% of seedlings)";
+  std::vector<Series> s_trial, f_trial;
+  add(success, s.series, s_trial);
+  for (const auto& fg : failures) add(fg, f.series, f_trial);
+  s.series.insert(s.series.end(), s_trial.begin(), s_trial.end());
+  f.series.insert(f.series.end(), f_trial.begin(), f_trial.end());
+  if (any_trial) {
+    s.series.push_back({std::string("hollow: ") + kTrialSource, "#555", {}, true, true});
+    f.series.push_back({std::string("hollow: ") + kTrialSource, "#555", {}, true, true});
+  }
+  s.series.push_back({"bars: 95 % Wilson interval", "#555", {}, false, false});
+  Chart ch;
+  const int seeds = j.value("seeds", 0), alarmed = j.value("alarmed_runs", 0);
+  ch.title = "Pooled over " + std::to_string(seeds) + " seeds: success and failure rates against picking rate";
+  if (alarmed > 0) ch.title += " (" + std::to_string(alarmed) + " alarmed runs left out)";
+  ch.x_label = "picking rate (rows per minute)";
+  ch.panels = {s, f};
+  return render_svg(ch);
+}
+
 std::string rates_svg(const PlotOptions& o) {
   const auto j = load_or_run(o, o.rates);
+  if (!j.contains("rates") || !j.at("rates").is_array())
+    throw hal::ConfigError("plot rates: " + o.from + ": no 'rates' array");
+  if (j.contains("runs") && !j.at("rates").empty() && j.at("rates").front().contains("pooled"))
+    return pooled_rates_svg(j, o.from);
   Chart ch;
   ch.title = "Success, broken and drop-failure rates against picking rate";
   ch.x_label = "picking rate (rows per minute)";
   Panel s, f;
   s.y_label = "success (% of seedlings)";
   f.y_label = "failures (% of seedlings)";
-  Series ok{"simulated", "#2ca02c", {}, false, false}, okp{"seed 000 Table 7", "#2ca02c", {}, true, true};
+  Series ok{"simulated", "#2ca02c", {}, false, false}, okp{kTrialSource, "#2ca02c", {}, true, true};
   Series br{"broken (S2)", "#d62728", {}, false, false}, dr{"missed cup (S3)", "#9467bd", {}, false, false},
       np{"not picked (S1)", "#ff7f0e", {}, false, false};
   for (const auto& r : j.at("rates")) {
@@ -166,18 +237,18 @@ std::string rates_svg(const PlotOptions& o) {
     np.points.emplace_back(x, 100.0 * r.at("pick_failures").get<int>() / n);
   }
   if (j.value("tray", 72) == 72) {
-    // seed 000 Table 7, 72-cell cucumber, 2 trays per rate: seedlings, S1, S2, S3.
-    const double paper[][5] = {{16, 138, 0, 1, 0}, {20, 140, 1, 0, 2}, {24, 141, 1, 0, 4}};
+    // HU et al. 2022 Table 7, 72-cell cucumber, 2 trays per rate.
     Series brp{"", "#d62728", {}, true, true}, drp{"", "#9467bd", {}, true, true}, npp{"", "#ff7f0e", {}, true, true};
-    for (const auto& p : paper) {
-      okp.points.emplace_back(p[0], 100.0 * (p[1] - p[2] - p[3] - p[4]) / p[1]);
-      npp.points.emplace_back(p[0], 100.0 * p[2] / p[1]);
-      brp.points.emplace_back(p[0], 100.0 * p[3] / p[1]);
-      drp.points.emplace_back(p[0], 100.0 * p[4] / p[1]);
+    for (const auto& p : kTrialTable7) {
+      const double n = p.seedlings;
+      okp.points.emplace_back(p.rate_per_min, 100.0 * (n - p.s1 - p.s2 - p.s3) / n);
+      npp.points.emplace_back(p.rate_per_min, 100.0 * p.s1 / n);
+      brp.points.emplace_back(p.rate_per_min, 100.0 * p.s2 / n);
+      drp.points.emplace_back(p.rate_per_min, 100.0 * p.s3 / n);
     }
     s.series = {ok, okp};
     f.series = {np, br, dr, npp, brp, drp};
-    f.series.push_back({"hollow: seed 000 Table 7", "#555", {}, true, true});
+    f.series.push_back({std::string("hollow: ") + kTrialSource, "#555", {}, true, true});
   } else {
     s.series = {ok};
     f.series = {np, br, dr};
@@ -261,9 +332,7 @@ void register_plot(CLI::App& app) {
   cmd->callback([o] {
     apply_log_level(o->common.log_level);
     const std::string svg = make_plot(o->common, o->kind, o->from, o->tray_cells, o->trays, o->seed, o->rates, o->rate);
-    std::ofstream f(o->out);
-    if (!f) throw hal::ConfigError("plot: cannot write '" + o->out + "'");
-    f << svg;
+    write_file_atomic(o->out, svg);
     std::printf("plot %s: wrote %s\n", o->kind.c_str(), o->out.c_str());
   });
 }

@@ -81,8 +81,10 @@ std::string render_svg(const Chart& c) {
       y0 = 0, y1 = static_cast<double>(p.lanes.size());
     } else if (!p.y_fixed) {
       y0 = std::numeric_limits<double>::max(), y1 = std::numeric_limits<double>::lowest();
-      for (const auto& s : p.series)
+      for (const auto& s : p.series) {
         for (const auto& [x, y] : s.points) y0 = std::min(y0, y), y1 = std::max(y1, y);
+        for (const auto& [lo, hi] : s.y_err) y0 = std::min(y0, lo), y1 = std::max(y1, hi);
+      }
       for (const auto& r : p.refs) y0 = std::min(y0, r.y), y1 = std::max(y1, r.y);
       if (y0 > y1) y0 = 0, y1 = 1;
       if (y1 - y0 < 1e-9) y0 -= 1, y1 += 1;
@@ -126,6 +128,15 @@ std::string render_svg(const Chart& c) {
     }
     double ly = y_top + 14;
     for (const auto& s : p.series) {
+      for (std::size_t i = 0; i < s.y_err.size() && i < s.points.size(); ++i) {
+        const double x = X(s.points[i].first), lo = Y(s.y_err[i].first), hi = Y(s.y_err[i].second);
+        const std::string stroke = "\" stroke=\"" + s.colour + "\" stroke-width=\"1.2\"/>\n";
+        o += "<g class=\"error-bar\"><line x1=\"" + f(x) + "\" y1=\"" + f(lo) + "\" x2=\"" + f(x) + "\" y2=\"" + f(hi) +
+             stroke;
+        for (const double yc : {lo, hi})
+          o += "<line x1=\"" + f(x - 4) + "\" y1=\"" + f(yc) + "\" x2=\"" + f(x + 4) + "\" y2=\"" + f(yc) + stroke;
+        o += "</g>\n";
+      }
       if (s.markers) {
         for (const auto& [x, y] : s.points)
           o += "<circle cx=\"" + f(X(x)) + "\" cy=\"" + f(Y(y)) + "\" r=\"4\" fill=\"" +

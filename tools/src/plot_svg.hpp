@@ -16,6 +16,9 @@ struct Series {
   std::vector<std::pair<double, double>> points;
   bool dashed = false;
   bool markers = false;  ///< draw points as circles, no line
+  /// Error bars: for point i, its interval (low, high) in y units; empty = none. Drawn as
+  /// vertical lines with caps (class "error-bar"), and kept inside the panel's y range.
+  std::vector<std::pair<double, double>> y_err = {};
 };
 
 struct RefLine {
