@@ -1,5 +1,6 @@
 // `rowfeed trace`: record a feeder run (signal changes, axis and needle-tip samples) to
-// VCD, CSV and/or JSON Lines, streaming.
+// VCD, CSV and/or JSON Lines, streaming. A run that stops on an alarm is recorded up to the
+// alarm and exits 3, as `rowfeed run` does.
 #include <cstdio>
 
 #include "commands.hpp"
@@ -68,6 +69,7 @@ void register_trace(CLI::App& app) {
   cmd->add_option("--trays", o->sim.trays, "trays")->capture_default_str();
   cmd->add_option("--seed", o->sim.seed, "seed")->capture_default_str();
   cmd->add_option("--rate", o->sim.rate_per_min, "picks per minute (default: the recipe's)");
+  cmd->add_option("--fault", o->sim.faults, "inject a plant fault NAME:KIND[@SECONDS] (repeatable)");
   cmd->add_option("--sample-hz", o->sample_hz, "sample rate of positions, simulated time")->capture_default_str();
   cmd->callback([o] {
     apply_log_level(o->common.log_level);
@@ -81,7 +83,12 @@ void register_trace(CLI::App& app) {
     const int rows = record_feeder_run(sim, rec, o->rows);
     std::printf("trace: %d rows, %.3f s simulated, %llu events\n", rows, hal::to_seconds(sim.task->now()),
                 static_cast<unsigned long long>(rec.events()));
-    if (auto a = sim.rig.alarms.first_active()) std::printf("ALARM: %s: %s\n", a->name.c_str(), a->text.c_str());
+    if (auto a = sim.rig.alarms.first_active()) {
+      std::printf("ALARM: %s: %s\n", a->name.c_str(), a->text.c_str());
+      std::fflush(stdout);
+      std::fprintf(stderr, "rowfeed: alarm %s\n", a->name.c_str());
+      throw CLI::RuntimeError(3);
+    }
   });
 }
 
