@@ -1,1 +1,3 @@
 rowfeed_test(test_tools rowfeed_tools)
+# test_seed_study.cpp checks the exit codes of the built program.
+add_dependencies(test_tools rowfeed)
