@@ -190,7 +190,7 @@ std::string format_seed_study(const SeedStudy& s) {
       const std::string lead = f == 0 ? fmt("%-9.1f", r.rate_per_min) : std::string(9, ' ');
       const std::string sim = r.seedlings > 0
                                   ? fmt("%13s %25s", fmt("%d/%d", p.count, p.n).c_str(), pct_ci(p).c_str())
-                                  : fmt("%13s %25s", "0/0", "-");
+                                  : fmt("%13s %25s", "0/0", r.completed ? "no seedlings" : "no completed run");
       o += lead + fmt(" %-3s ", kFigureNames[f]) + sim;
       if (r.trial) {
         const Proportion& t = r.trial_figures[f];
