@@ -27,6 +27,7 @@ add_subdirectory(hal)
 add_subdirectory(plant)
 add_subdirectory(firmware)
 add_subdirectory(sequences)
+add_subdirectory(rig)
 add_subdirectory(tools)
 
 include(CTest)

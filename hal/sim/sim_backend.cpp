@@ -120,14 +120,9 @@ SignalNames SimBackend::signal_names() {
 
 // ---- construction and configuration -------------------------------------------------------
 
-SimBackend::SimBackend(const hal::SymbolTable& symbols, const nlohmann::json& sim_config,
-                       plant::Machine::Params machine_params, int tray_cells, int trays,
-                       std::uint64_t seed, Duration substep, std::string origin)
-    : symbols_(symbols),
-      config_(sim_config),
-      origin_(std::move(origin)),
-      substep_(substep),
-      machine_(std::move(machine_params), tray_cells, trays, seed) {}
+SimBackend::SimBackend(const hal::SymbolTable& symbols, const nlohmann::json& sim_config, plant::World& world,
+                       Duration substep, std::string origin)
+    : symbols_(symbols), config_(sim_config), origin_(std::move(origin)), substep_(substep), world_(world) {}
 
 SimBackend::~SimBackend() = default;
 
@@ -333,7 +328,7 @@ void SimBackend::configure() {
       AxisLimits lim;
       lim.max_speed_mm_s = positive("max_speed_mm_s");
       lim.max_accel_mm_s2 = positive("max_accel_mm_s2");
-      lim.pulses_per_mm = (machine_.params().*(as->steps_per_mm))();
+      lim.pulses_per_mm = (world_.machine().params().*(as->steps_per_mm))();
       if (!(lim.pulses_per_mm > 0.0) || !std::isfinite(lim.pulses_per_mm))
         fail(key + ".plant", "the machine's steps per mm for '" + plant_axis + "' is not > 0");
       if (lim.max_speed_mm_s * lim.pulses_per_mm > max_pulse_rate_hz_)
@@ -421,7 +416,7 @@ void SimBackend::stop_axes() {
 
 bool SimBackend::read_source(const Source& s) const {
   switch (s.kind) {
-    case Source::Kind::sensor: return machine_.state().sensors.*(s.sensor);
+    case Source::Kind::sensor: return world_.machine().state().sensors.*(s.sensor);
     case Source::Kind::panel: return panel_.*(s.panel);
     case Source::Kind::constant: return s.constant;
   }
@@ -432,12 +427,12 @@ bool SimBackend::reference_of(const Axis& a) const {
   if (!a.reference) return false;
   for (const InputPoint* ip : a.reference_holds)
     if (ip->hold) return *ip->hold;
-  return machine_.state().sensors.*(a.reference);
+  return world_.machine().state().sensors.*(a.reference);
 }
 
 void SimBackend::read(Duration /*now*/, Duration /*period*/) {
   if (!configured_ || status_.state == State::error) return;
-  const plant::Sensors& sens = machine_.state().sensors;
+  const plant::Sensors& sens = world_.machine().state().sensors;
   for (auto& i : inputs_) i->latched = i->hold ? *i->hold : read_source(i->source);
   for (auto& i : analog_inputs_) i->latched = i->hold ? *i->hold : sens.*(i->field);
   for (auto& a : axes_) a->latched = a->gen.status();
@@ -469,9 +464,8 @@ void SimBackend::write(Duration now, Duration period) {
     const Duration dt = std::min(substep_, end - t_);
     t_ += dt;
     for (auto& a : axes_) cmd_.*(a->steps) = a->gen.advance_to(t_);
-    machine_.step(to_seconds(dt), cmd_);
+    world_.step(to_seconds(dt), cmd_);
     ++substeps_;
-    if (observer_) observer_(machine_, to_seconds(dt));
     for (auto& a : axes_)
       if (a->gen.seeking()) a->gen.reference(t_, reference_of(*a));
   }

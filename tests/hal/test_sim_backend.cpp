@@ -12,6 +12,8 @@
 #include "hal/config_error.hpp"
 #include "hal/sim/backdoor.hpp"
 #include "hal/sim/sim_backend.hpp"
+#include "plant/analytic_plug.hpp"
+#include "plant/world.hpp"
 #include "hal/sim/sim_clock.hpp"
 #include "hal/symbol_table.hpp"
 
@@ -28,9 +30,24 @@ const SymbolTable& symbols() {
 }
 nlohmann::json sim_config() { return load_json_file(ROWFEED_SOURCE_DIR "/config/sim.json"); }
 
-std::unique_ptr<SimBackend> make(const nlohmann::json& cfg, std::uint64_t seed = 1) {
-  return std::make_unique<SimBackend>(symbols(), cfg, rowfeed::plant::MachineParams{}, 72, 1,
-                                      seed);
+std::unique_ptr<rowfeed::plant::World> world(int cells = 72, std::uint64_t seed = 1) {
+  return std::make_unique<rowfeed::plant::World>(rowfeed::plant::MachineParams{}, rowfeed::plant::SeedlingModels{},
+                                                 std::make_unique<rowfeed::plant::AnalyticPlugModel>(),
+                                                 rowfeed::plant::WorldOptions{cells, 1, seed, {}});
+}
+
+// The backend with a one-tray world of its own (the world outlives the backend).
+struct SimUnderTest {
+  std::unique_ptr<rowfeed::plant::World> w;
+  std::unique_ptr<SimBackend> backend;
+  SimBackend* operator->() { return backend.get(); }
+  SimBackend& operator*() { return *backend; }
+};
+
+SimUnderTest make(const nlohmann::json& cfg, std::uint64_t seed = 1) {
+  SimUnderTest s{world(72, seed), nullptr};
+  s.backend = std::make_unique<SimBackend>(symbols(), cfg, *s.w);
+  return s;
 }
 
 constexpr Duration kScan = 2ms;
@@ -92,8 +109,7 @@ TEST_CASE("config/sim.json wires every symbol of config/symbols.json", "[sim][ba
 
 TEST_CASE("init refuses a bad map and names the key", "[sim][backend]") {
   SECTION("the machine refuses a tray size at construction") {
-    CHECK_THROWS_AS(SimBackend(symbols(), sim_config(), rowfeed::plant::MachineParams{}, 96, 1, 1),
-                    ConfigError);
+    CHECK_THROWS_AS(world(96), ConfigError);
   }
   SECTION("unknown plant signal") {
     auto cfg = sim_config();

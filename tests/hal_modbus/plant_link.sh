@@ -11,7 +11,7 @@ PORT=$(free_port); EP=127.0.0.1:$PORT
 start_server() {  # extra args
   "$BIN" plant-server --listen "$EP" --tray 72 --seed 7 --score-out "$TMP/server.json" "$@" >"$TMP/server.log" 2>&1 &
   SRV=$!
-  for _ in $(seq 100); do grep -q listening "$TMP/server.log" 2>/dev/null && return 0; sleep 0.05; done
+  for _ in $(seq 400); do grep -q listening "$TMP/server.log" 2>/dev/null && return 0; sleep 0.05; done
   echo "server did not start"; cat "$TMP/server.log"; exit 1
 }
 stop_server() { kill -TERM "$SRV"; wait "$SRV"; SRV=; }

@@ -1,1 +1,1 @@
-rowfeed_test(test_sequences rowfeed_sequences rowfeed_hal_sim rowfeed_tools)
+rowfeed_test(test_sequences rowfeed_rig)

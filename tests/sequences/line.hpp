@@ -4,13 +4,12 @@
 #include <string>
 #include <vector>
 
-#include "app.hpp"
 #include "hal/sim/backdoor.hpp"
 #include "plant/analytic_plug.hpp"
-#include "plant/seedling_handling.hpp"
+#include "rig/rig.hpp"
 #include "sequences/feeder.hpp"
 #include "sequences/recipe.hpp"
-#include "support/options.hpp"
+#include "support/config.hpp"
 
 namespace rowfeed::test {
 
@@ -20,25 +19,33 @@ inline sequences::Recipe recipe72(double rate = 24.0) {
   return r;
 }
 
+/// A plug model the test keeps and the world decides through.
+class BorrowedPlug final : public plant::PlugModel {
+ public:
+  explicit BorrowedPlug(plant::PlugModel& inner) : inner_(inner) {}
+  std::string name() const override { return inner_.name(); }
+  plant::PickOutcome pick(const plant::PickConditions& c, const plant::Seedling& s) override {
+    return inner_.pick(c, s);
+  }
+
+ private:
+  plant::PlugModel& inner_;
+};
+
 struct Line {
-  tools::SimRig rig;
-  plant::AnalyticPlugModel analytic;
-  plant::PlugModel& plug;  ///< the analytic model unless the test brings its own
-  plant::SeedlingHandling handling;
+  rig::Rig rig;
   sequences::FeederProgram program;
   firmware::CyclicTask task;
   hal::sim::SimBackdoor door;
 
+  /// `model`: the test's own plug model (the analytic one of config/ when null).
   explicit Line(int trays = 1, std::vector<std::string> faults = {}, double rate = 24.0,
                 int trays_to_run = 0, std::uint64_t seed = 1, plant::PlugModel* model = nullptr)
-      : rig(common(), tools::SimRig::Options{72, trays, seed, std::move(faults)}),
-        plug(model ? *model : analytic),
-        handling(plug, plant::SeedlingPopulation{}, seed),
-        program(recipe72(rate), *rig.image, *rig.io, rig.alarms, trays_to_run),
-        task(firmware::TaskConfig{}, rig.clock, *rig.io, program, rig.alarms, rig.meter),
-        door(*rig.backend) {
-    rig.backend->set_substep_observer([this](plant::Machine& m, double dt) { handling.observe(m, dt); });
-  }
+      : rig(config(), rig::WorldChoice{72, trays, seed, std::move(faults), "analytic", {}, {}}, {},
+            model ? std::make_unique<BorrowedPlug>(*model) : nullptr),
+        program(recipe72(rate), rig.image(), rig.io(), rig.alarms(), trays_to_run),
+        task(rig.make_task(program)),
+        door(*rig.sim()) {}
 
   /// Scan until `pred` or `max_s` simulated seconds; true if pred held.
   template <class F>
@@ -49,6 +56,7 @@ struct Line {
     return run_until([&] { return program.chain().active_name() == step; }, max_s);
   }
   double t() const { return hal::to_seconds(task.now()); }
+  const plant::SeedlingHandling& handling() { return rig.world()->handling(); }
 };
 
 }  // namespace rowfeed::test

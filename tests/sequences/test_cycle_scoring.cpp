@@ -5,18 +5,18 @@
 
 #include <fstream>
 
-#include "cycle_run.hpp"
+#include "rig/cycle_test.hpp"
 #include "line.hpp"
 
 using namespace rowfeed;
 
 namespace {
-tools::RateResult run(double rate, std::uint64_t seed = 1, int cells = 72) {
-  tools::CycleTestOptions o;
+rig::RateResult run(double rate, std::uint64_t seed = 1, int cells = 72) {
+  rig::CycleTestOptions o;
   o.tray_cells = cells;
   o.trays = 2;
   o.seed = seed;
-  return tools::run_cycle_test(rowfeed::test::common(), o, rate);
+  return rig::run_cycle_test(rowfeed::test::config(), o, rate);
 }
 }  // namespace
 
@@ -113,7 +113,7 @@ plant::Score one_tray(plant::PlugModel* model) {
   l.program.start();
   l.run_until([&] { return l.program.counters().rows == 12; }, 60.0);
   l.run_until([] { return false; }, 3.0);  // the last row's drop
-  return l.handling.score();
+  return l.handling().score();
 }
 }  // namespace
 
@@ -133,18 +133,22 @@ TEST_CASE("the drop model takes the plug model's release: stuck plugs all miss t
 }
 
 TEST_CASE("DEM parameters for the cycle test (--dem-params): refused for another plug model, bad keys named", "[cycletest]") {
-  const auto c = rowfeed::test::common();
-  REQUIRE_THROWS_WITH(tools::make_plug_model(c, "analytic", "any.json"),
-                      Catch::Contains("--dem-params: only for --plug dem"));
+  auto with_params = [](const std::string& file) {
+    plant::PlugModelSource s = rowfeed::test::config().plug_source;
+    s.params_file = file;
+    return s;
+  };
+  REQUIRE_THROWS_WITH(rig::plug_models().make("analytic", with_params("any.json")),
+                      Catch::Contains("plug model analytic takes no parameter file"));
   const std::string f = ROWFEED_BINARY_DIR "/test_dem_params_bad.json";
   {
     std::ofstream o(f);
     o << R"({"inertia_scale": 4, "intertia": 2})";
   }
-  REQUIRE_THROWS_WITH(tools::make_plug_model(c, "dem", f), Catch::Contains("intertia"));
+  REQUIRE_THROWS_WITH(rig::plug_models().make("dem", with_params(f)), Catch::Contains("intertia"));
   {
     std::ofstream o(f);
     o << R"({"inertia_scale": 4})";
   }
-  CHECK(tools::make_plug_model(c, "dem", f)->name() == "dem");
+  CHECK(rig::plug_models().make("dem", with_params(f))->name() == "dem");
 }

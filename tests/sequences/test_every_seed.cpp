@@ -9,26 +9,26 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "cycle_run.hpp"
-#include "support/options.hpp"
+#include "rig/cycle_test.hpp"
+#include "support/config.hpp"
 
 using namespace rowfeed;
 namespace fs = std::filesystem;
 
 namespace {
 
-tools::RateResult run(const tools::CommonOptions& common, double rate, std::uint64_t seed, int trays) {
-  tools::CycleTestOptions o;
+rig::RateResult run(const rig::ConfigFolder& config, double rate, std::uint64_t seed, int trays) {
+  rig::CycleTestOptions o;
   o.tray_cells = 72;
   o.trays = trays;
   o.seed = seed;
-  return tools::run_cycle_test(common, o, rate);
+  return rig::run_cycle_test(config, o, rate);
 }
 
 void check_seeds(double rate) {
   std::set<std::uint64_t> alarmed;
   for (std::uint64_t seed = 1; seed <= 50; ++seed) {
-    const auto r = run(test::common(), rate, seed, 2);
+    const auto r = run(test::config(), rate, seed, 2);
     INFO("seed " << seed << " at " << rate << "/min: " << r.alarm.value_or("no alarm"));
     if (r.alarm) alarmed.insert(seed);
     CHECK_FALSE(r.alarm);
@@ -66,11 +66,7 @@ struct ConfigCopy {
       });
   }
   ~ConfigCopy() { fs::remove_all(dir); }
-  tools::CommonOptions common() const {
-    auto c = test::common();
-    c.config_dir = dir.string();
-    return c;
-  }
+  rig::ConfigFolder config() const { return rig::ConfigFolder::load(dir.string()); }
 };
 
 }  // namespace
@@ -86,7 +82,7 @@ TEST_CASE("every seed 1-50 finishes both trays with no alarm at 24/min", "[cycle
 }
 
 TEST_CASE("a 10-tray run picks every tray", "[cycletest][trays]") {
-  const auto r = run(test::common(), 24, 1, 10);
+  const auto r = run(test::config(), 24, 1, 10);
   INFO(r.alarm.value_or("no alarm"));
   CHECK_FALSE(r.alarm);
   CHECK(r.rows == 120);
@@ -102,7 +98,7 @@ TEST_CASE("10 ms of bounce on every switch: the filtered machine still finishes 
   // most one change.
   const ConfigCopy bouncy("bounce", 0.010, 8, -1.0);
   for (std::uint64_t seed : {1, 2, 3}) {
-    const auto r = run(bouncy.common(), 24, seed, 2);
+    const auto r = run(bouncy.config(), 24, seed, 2);
     INFO("seed " << seed << ": " << r.alarm.value_or("no alarm"));
     CHECK_FALSE(r.alarm);
     CHECK(r.rows == 24);
@@ -114,6 +110,6 @@ TEST_CASE("without input filters the same bounce stops the machine", "[cycletest
   // program and some seed's run ends in an alarm.
   const ConfigCopy raw("nofilter", 0.010, 8, 0.0);
   int alarms = 0;
-  for (std::uint64_t seed : {1, 2, 3}) alarms += run(raw.common(), 24, seed, 2).alarm ? 1 : 0;
+  for (std::uint64_t seed : {1, 2, 3}) alarms += run(raw.config(), 24, seed, 2).alarm ? 1 : 0;
   CHECK(alarms > 0);
 }

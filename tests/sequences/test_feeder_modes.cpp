@@ -12,7 +12,7 @@ namespace {
 
 // Every output as delivered to the plant equals its safe value from the symbol table.
 void require_outputs_safe(Line& l) {
-  for (const hal::Symbol* s : l.rig.symbols.in_area(hal::Area::output)) {
+  for (const hal::Symbol* s : l.rig.config().symbols.in_area(hal::Area::output)) {
     INFO("output " << s->name);
     CHECK(l.door.output(s->name) == (s->safe_value != 0.0));
   }
@@ -27,8 +27,8 @@ TEST_CASE("a full row: home, pick, spread, drop, gather, back at A", "[feeder][s
   // Homing takes a few seconds; a row at 24/min must fit in its 2.5 s slot.
   const auto& c = l.program.cycles().front();
   CHECK(hal::to_seconds(c.end - c.start) < 2.5);
-  CHECK(l.handling.rows_decided() == 1);
-  const auto s = l.handling.score();
+  CHECK(l.handling().rows_decided() == 1);
+  const auto s = l.handling().score();
   CHECK(s.cells == 6);  // one row of six cells decided
   CHECK(s.seedlings <= 6);
   CHECK(s.success + s.not_picked + s.broken + s.missed_cup == s.seedlings);
@@ -56,13 +56,13 @@ TEST_CASE("E-stop in every step puts all outputs in their safe state within one 
       l.door.set_panel("estop_ok", false);
       l.task.scan();
       require_outputs_safe(l);
-      CHECK(l.rig.alarms.is_active("ESTOP"));
+      CHECK(l.rig.alarms().is_active("ESTOP"));
       CHECK(l.door.panel().lamp_fault);
       // The axes ramp down and stay down.
       l.run_until([] { return false; }, 0.5);
       for (const char* ax : {"horizontal", "vertical", "spread"}) {
         INFO(ax);
-        CHECK_FALSE(l.rig.io->axis(ax).status().busy);
+        CHECK_FALSE(l.rig.io().axis(ax).status().busy);
       }
       require_outputs_safe(l);
     }
@@ -77,12 +77,12 @@ TEST_CASE("after an E-stop: reset is refused while the loop is open, then the ma
   l.task.scan();
   l.program.fault_reset();
   l.task.scan();
-  CHECK(l.rig.alarms.is_active("ESTOP"));  // condition still there
+  CHECK(l.rig.alarms().is_active("ESTOP"));  // condition still there
   l.door.set_panel("estop_ok", true);
   l.task.scan();
   l.program.fault_reset();
   l.task.scan();
-  CHECK_FALSE(l.rig.alarms.any_active());
+  CHECK_FALSE(l.rig.alarms().any_active());
   CHECK(l.program.chain().active_name() == "IDLE");
   CHECK_FALSE(l.program.homed());
   const int rows = l.program.counters().rows;
@@ -96,8 +96,8 @@ TEST_CASE("a stalled horizontal stepper is found by its home switch", "[feeder][
   SECTION("jammed on the way back: at A by its pulses, the home switch is open") {
     Line l(1, {"horizontal:jammed@6.0"});  // homed by 5.0 s; the first return runs 5.8-6.3 s
     l.program.start();
-    REQUIRE(l.run_until([&] { return l.rig.alarms.any_active(); }, 30.0));
-    CHECK(l.rig.alarms.first_active()->name == "H_LOST_STEPS");
+    REQUIRE(l.run_until([&] { return l.rig.alarms().any_active(); }, 30.0));
+    CHECK(l.rig.alarms().first_active()->name == "H_LOST_STEPS");
     CHECK(l.door.state().horizontal.position_mm > 20.0);  // stuck out over the tray side
     CHECK(l.door.state().horizontal.lost_steps != 0);
     l.task.scan();
@@ -106,8 +106,8 @@ TEST_CASE("a stalled horizontal stepper is found by its home switch", "[feeder][
   SECTION("jammed at A: at the row by its pulses, the home switch is still closed") {
     Line l(1, {"horizontal:jammed@6.6"});  // the arm is back at A, dropping
     l.program.start();
-    REQUIRE(l.run_until([&] { return l.rig.alarms.any_active(); }, 30.0));
-    CHECK(l.rig.alarms.first_active()->name == "H_LOST_STEPS");
+    REQUIRE(l.run_until([&] { return l.rig.alarms().any_active(); }, 30.0));
+    CHECK(l.rig.alarms().first_active()->name == "H_LOST_STEPS");
     CHECK(l.door.state().horizontal.position_mm < 1.0);
     CHECK(l.program.counters().rows == 1);  // found at the next row's travel
   }
@@ -120,10 +120,10 @@ TEST_CASE("a missing tray stops the machine before the pick", "[feeder][tray]") 
   REQUIRE(l.run_until(
       [&] {
         lowest_tip_mm = std::min(lowest_tip_mm, l.door.state().claw.tip_z_mm);
-        return l.rig.alarms.any_active();
+        return l.rig.alarms().any_active();
       },
       30.0));
-  CHECK(l.rig.alarms.first_active()->name == "TRAY_MISSING");
+  CHECK(l.rig.alarms().first_active()->name == "TRAY_MISSING");
   CHECK(lowest_tip_mm > 40.0);  // the arm never went down toward the tray (raised: 60 mm)
   CHECK(l.program.counters().rows == 0);
 }
@@ -136,8 +136,8 @@ TEST_CASE("stop finishes the row, then the machine waits in READY", "[feeder][st
   REQUIRE(l.run_to_step("READY", 5.0));
   CHECK(l.program.counters().rows == 1);
   // The row was finished: its plugs were dropped into the cups, none is still on the claws.
-  CHECK(l.handling.rows_decided() == 1);
-  CHECK(l.handling.score().success + l.handling.score().missed_cup >= 1);
+  CHECK(l.handling().rows_decided() == 1);
+  CHECK(l.handling().score().success + l.handling().score().missed_cup >= 1);
   CHECK(l.door.input("I_ROD_RETRACTED"));
   l.run_until([] { return false; }, 5.0);
   CHECK(l.program.counters().rows == 1);
@@ -172,10 +172,10 @@ TEST_CASE("jog works only in manual mode", "[feeder][modes]") {
   CHECK(l.program.jog("horizontal", 10.0).find("manual") != std::string::npos);
   l.program.set_mode(sequences::Mode::manual);
   CHECK(l.program.jog("sideways", 10.0).find("unknown axis") != std::string::npos);
-  const double before = l.rig.io->axis("horizontal").status().commanded_position_mm;
+  const double before = l.rig.io().axis("horizontal").status().commanded_position_mm;
   CHECK(l.program.jog("horizontal", 10.0).empty());
   l.run_until([] { return false; }, 1.0);
-  CHECK(l.rig.io->axis("horizontal").status().commanded_position_mm == Approx(before + 10.0).margin(0.1));
+  CHECK(l.rig.io().axis("horizontal").status().commanded_position_mm == Approx(before + 10.0).margin(0.1));
   CHECK(l.door.state().horizontal.position_mm == Approx(before + 10.0).margin(0.5));
   // Manual mode does not start the sequence.
   l.program.start();

@@ -2,6 +2,7 @@
 // Options every test that builds a rig or a tool session starts from: the repo's config
 // folder, logging off.
 #include "app.hpp"
+#include "support/config.hpp"
 
 namespace rowfeed::test {
 

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "cycle_run.hpp"
+#include "rig/cycle_test.hpp"
 #include "hal/config_error.hpp"
 #include "pick_record.hpp"
 #include "support/options.hpp"
@@ -19,12 +19,12 @@ namespace {
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-std::vector<PickRecord> record_one_tray(RateResult* result = nullptr) {
-  CycleTestOptions o;
+std::vector<PickRecord> record_one_tray(rig::RateResult* result = nullptr) {
+  rig::CycleTestOptions o;
   o.trays = 1;
   std::vector<PickRecord> picks;
   o.on_pick = [&picks](const PickRecord& r) { picks.push_back(r); };
-  RateResult r = run_cycle_test(rowfeed::test::common(), o, 24.0);
+  rig::RateResult r = rig::run_cycle_test(rowfeed::test::config(), o, 24.0);
   if (result) *result = std::move(r);
   return picks;
 }
@@ -32,7 +32,7 @@ std::vector<PickRecord> record_one_tray(RateResult* result = nullptr) {
 }  // namespace
 
 TEST_CASE("cycletest picks: one record per seedling, with the claw's own path", "[tools][picks]") {
-  RateResult result;
+  rig::RateResult result;
   const auto picks = record_one_tray(&result);
   REQUIRE(result.seedlings > 60);
   REQUIRE(static_cast<int>(picks.size()) == result.seedlings);
@@ -192,7 +192,7 @@ TEST_CASE("surrogate check: the table read at each recorded pick against its out
 }
 
 TEST_CASE("machine fit paths: the recorded path has the node's depth and clamp start", "[tools][picks]") {
-  const auto spec = machine_fit_spec(rowfeed::test::common(), 24.0);
+  const auto spec = rig::machine_fit_spec(rowfeed::test::config(), 24.0);
   REQUIRE(spec.axes[2].size() == 1);
   CHECK(spec.axes[2][0] > 150.0);  // the push rod's mean speed over the stroke, mm/s
   CHECK(spec.axes[2][0] < 260.0);  // below its no-load 250 mm/s plus rounding

@@ -136,11 +136,11 @@ TEST_CASE("pool_rate: no trial column off the trial's rates or tray, a significa
 }
 
 TEST_CASE("run_seeds: with a tray sensor stuck every run stops on TRAY_MISSING and none is pooled") {
-  CycleTestOptions t;
+  rowfeed::rig::CycleTestOptions t;
   t.trays = 1;
   t.seed = 7;
   t.faults = {kFault};
-  const SeedStudy s = run_seeds(common(), t, {24}, 3);
+  const SeedStudy s = run_seeds(rowfeed::test::config(), t, {24}, 3);
   REQUIRE(s.runs.size() == 3);
   CHECK(s.alarmed() == 3);
   int scored = 0;
@@ -170,9 +170,9 @@ TEST_CASE("run_seeds: with a tray sensor stuck every run stops on TRAY_MISSING a
 }
 
 TEST_CASE("run_seeds: completed runs pool to the sums of their counts") {
-  CycleTestOptions t;
+  rowfeed::rig::CycleTestOptions t;
   t.trays = 1;
-  const SeedStudy s = run_seeds(common(), t, {16, 24}, 2);
+  const SeedStudy s = run_seeds(rowfeed::test::config(), t, {16, 24}, 2);
   REQUIRE(s.runs.size() == 4);
   REQUIRE(s.alarmed() == 0);  // (if the firmware's input filtering regresses, this says so first)
   for (std::size_t i = 0; i < 2; ++i) {

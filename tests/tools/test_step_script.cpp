@@ -151,7 +151,7 @@ TEST_CASE("stepper: names complete by unique prefix, unknown names get the neare
   s.execute("mode manual");
   CHECK(s.execute("jog hor 10").rfind("jog horizontal 10 mm: moving", 0) == 0);
   s.execute("run for 1s");
-  CHECK(s.sim().rig.backend->state().horizontal.position_mm == Approx(10.0).margin(0.1));
+  CHECK(s.sim().rig.sim()->state().horizontal.position_mm == Approx(10.0).margin(0.1));
 }
 
 TEST_CASE("stepper: break when a signal takes a value") {
@@ -162,5 +162,5 @@ TEST_CASE("stepper: break when a signal takes a value") {
   CHECK(out.at(0) == "stopped: break 1: AI_ROD_MM>25");
   // The rod first passes 25 mm in GRIP (extending to the grip stroke).
   CHECK(out.at(1).find("| GRIP (") != std::string::npos);
-  CHECK(s.sim().rig.image->get_value(*s.sim().rig.symbols.find("AI_ROD_MM")) > 25.0);
+  CHECK(s.sim().rig.image().get_value(*s.sim().rig.config().symbols.find("AI_ROD_MM")) > 25.0);
 }

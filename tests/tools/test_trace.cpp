@@ -105,8 +105,8 @@ TEST_CASE("trace: a row with a force, in VCD, CSV and JSON Lines, sigrok-cli rea
   std::size_t sampled_from = 0;  // first plant-sample channel: horizontal, vertical, spread, rod, tip z, gap
   {
     StepperSession s(common(), {});
-    TraceRecorder rec(*s.sim().rig.image, 100.0);
-    sampled_from = s.sim().rig.symbols.symbols().size();
+    TraceRecorder rec(s.sim().rig.image(), 100.0);
+    sampled_from = s.sim().rig.config().symbols.symbols().size();
     REQUIRE(rec.channels().at(sampled_from + 3).name == "rod_mm");
     rec.add_writer(make_vcd_writer(vcd));
     rec.add_writer(make_csv_writer(csv));

@@ -3,7 +3,8 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
-#include "plant/machine.hpp"
+#include <filesystem>
+
 
 namespace rowfeed::tools {
 
@@ -28,20 +29,13 @@ std::string config_file(const CommonOptions& o, const std::string& name) {
   return (std::filesystem::path(o.config_dir) / name).string();
 }
 
-std::vector<std::string> feeder_axes() { return {"horizontal", "vertical", "spread"}; }
-
-SimRig::SimRig(const CommonOptions& common, const Options& opt)
-    : symbols(hal::SymbolTable::load(config_file(common, "symbols.json"))) {
-  const std::string machine_path = config_file(common, "machine.json");
-  auto params = plant::Machine::params_from_json(hal::load_json_file(machine_path), machine_path);
-  backend = std::make_unique<hal::sim::SimBackend>(
-      symbols, hal::load_json_file(config_file(common, "sim.json")), params, opt.tray_cells,
-      opt.trays, opt.seed);
-  for (const auto& f : opt.faults) backend->machine().inject(plant::FaultSpec::parse(f));
-  if (auto s = backend->init(); !s.ok()) throw hal::ConfigError("sim backend: " + s.message);
-  if (auto s = backend->activate(); !s.ok()) throw hal::ConfigError("sim backend: " + s.message);
-  image = std::make_unique<firmware::ProcessImage>(symbols);
-  io = std::make_unique<firmware::IoBinding>(*backend, *image, feeder_axes());
+void add_backend_options(CLI::App& cmd, rig::BackendChoice& b) {
+  cmd.add_option("--hal", b.hal, "backend: sim or modbus")->check(CLI::IsMember({"sim", "modbus"}))->capture_default_str();
+  cmd.add_option("--endpoint", b.endpoint, "modbus: the server's HOST:PORT")->capture_default_str();
+  cmd.add_option("--io-map", b.io_map, "modbus: I/O map JSON (default: config/io_map.json)");
+  cmd.add_flag("--lockstep", b.lockstep, "modbus: step the server's plant once per scan (deterministic)");
+  cmd.add_option("--connect-timeout", b.connect_timeout_s, "modbus: seconds to wait for the server at start")
+      ->capture_default_str();
 }
 
 }  // namespace rowfeed::tools

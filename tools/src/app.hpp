@@ -1,24 +1,13 @@
 #pragma once
-/// \file Shared pieces of the `rowfeed` subcommands: where configuration lives and how a
-/// simulated machine plus its firmware are put together (the composition root).
-#include <cstdint>
-#include <filesystem>
-#include <memory>
+/// \file Shared pieces of the `rowfeed` subcommands: the options every one takes and where
+/// configuration lives. Runs are composed by the rig (rig/rig.hpp), not here.
 #include <string>
-#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "firmware/alarms.hpp"
-#include "firmware/io_binding.hpp"
-#include "firmware/process_image.hpp"
-#include "firmware/task.hpp"
-#include "hal/backend.hpp"
 #include "hal/config_error.hpp"
-#include "hal/sim/sim_backend.hpp"
-#include "hal/sim/sim_clock.hpp"
-#include "hal/symbol_table.hpp"
+#include "rig/rig.hpp"
 
 namespace rowfeed::tools {
 
@@ -33,27 +22,10 @@ void apply_log_level(const std::string& level);
 
 /// Path of a file in the configuration folder.
 std::string config_file(const CommonOptions& o, const std::string& name);
+/// The configuration folder, read and checked once.
+inline rig::ConfigFolder config_folder(const CommonOptions& o) { return rig::ConfigFolder::load(o.config_dir); }
 
-/// What a simulated run needs, in the order it is built; members refer to earlier ones.
-struct SimRig {
-  hal::SymbolTable symbols;
-  std::unique_ptr<hal::sim::SimBackend> backend;
-  hal::sim::SimClock clock;
-  std::unique_ptr<firmware::ProcessImage> image;
-  std::unique_ptr<firmware::IoBinding> io;
-  firmware::AlarmList alarms;
-  firmware::FixedCostMeter meter;
-
-  struct Options {
-    int tray_cells = 72;
-    int trays = 1;
-    std::uint64_t seed = 1;
-    std::vector<std::string> faults;  ///< "NAME:KIND[@T]"
-  };
-  SimRig(const CommonOptions& common, const Options& opt);
-};
-
-/// The axes every program of the feeder uses.
-std::vector<std::string> feeder_axes();
+/// --hal, --endpoint, --io-map, --lockstep, --connect-timeout: the backend a run uses.
+void add_backend_options(CLI::App& cmd, rig::BackendChoice& b);
 
 }  // namespace rowfeed::tools

@@ -8,7 +8,7 @@
 #include "app.hpp"
 #include "cmd_dem.hpp"
 #include "commands.hpp"
-#include "cycle_run.hpp"
+#include "rig/cycle_test.hpp"
 #include "sequences/homing.hpp"
 
 namespace rowfeed::tools {
@@ -30,15 +30,13 @@ void bench_scan(const BenchOptions& o) {
   std::vector<double> ratios;
   double sim_s = 0;
   std::uint64_t scans = 0;
+  const rig::ConfigFolder config = config_folder(o.common);
   for (int r = 0; r < o.repeats; ++r) {
-    SimRig rig(o.common, SimRig::Options{});
-    sequences::HomingProgram program(sequences::HomingPlan::feeder_default(), *rig.image,
-                                     *rig.io, rig.alarms);
-    firmware::CyclicTask task(firmware::TaskConfig{}, rig.clock, *rig.io, program, rig.alarms,
-                              rig.meter);
+    rig::Rig rig(config, rig::WorldChoice{});
+    sequences::HomingProgram program(sequences::HomingPlan::feeder_default(), rig.image(), rig.io(), rig.alarms());
+    firmware::CyclicTask task = rig.make_task(program);
     const auto t0 = std::chrono::steady_clock::now();
-    task.run_until([&] { return program.homed() || rig.alarms.any_active(); },
-                   std::chrono::seconds(60));
+    task.run_until([&] { return program.homed() || rig.alarms().any_active(); }, std::chrono::seconds(60));
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     sim_s = hal::to_seconds(task.now());
     scans = task.stats().scans;
@@ -47,7 +45,7 @@ void bench_scan(const BenchOptions& o) {
                 sim_s / wall);
   }
   const double m = median(ratios);
-  const auto substeps = static_cast<std::uint64_t>(sim_s / 1e-4 + 0.5);
+  const auto substeps = static_cast<std::uint64_t>(sim_s / 1e-4 + 0.5);  // the sim backend's 0.1 ms
   std::printf("homing run, 1 ms scans, 0.1 ms plant sub-steps: median %.0fx real time over %d runs\n",
               m, o.repeats);
   std::printf("sim_s_per_wall_s=%.0f scans=%llu substeps=%llu sim_s=%.3f repeats=%d\n", m,
@@ -60,12 +58,13 @@ void bench_cycletest(const BenchOptions& o) {
   std::vector<double> walls, ratios;
   double sim_s = 0;
   std::uint64_t scans = 0, substeps = 0;
+  const rig::ConfigFolder config = config_folder(o.common);
   for (int r = 0; r < o.repeats; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     sim_s = 0;
     scans = substeps = 0;
     for (double rate : {16.0, 20.0, 24.0}) {
-      const RateResult res = run_cycle_test(o.common, CycleTestOptions{}, rate);
+      const rig::RateResult res = rig::run_cycle_test(config, rig::CycleTestOptions{}, rate);
       sim_s += res.sim_s;
       scans += res.scans;
       substeps += res.substeps;

@@ -70,16 +70,17 @@ struct Result {
 };
 
 Result scan_lateness(const RtOptions& o, int period_us) {
-  SimRig rig(o.common, SimRig::Options{});
+  const rig::ConfigFolder config = config_folder(o.common);
+  rig::Rig rig(config, rig::WorldChoice{});
   hal::realtime::WaitOptions w;
   w.sleeper = o.sleeper == "asio" ? hal::realtime::Sleeper::asio_timer : hal::realtime::Sleeper::nanosleep;
   w.spin = std::chrono::microseconds(o.spin_us);
   RecordingClock clock(w, static_cast<std::size_t>(o.seconds * 1e6 / period_us));
   SteadyMeter meter;
-  sequences::HomingProgram program(sequences::HomingPlan::feeder_default(), *rig.image, *rig.io, rig.alarms);
-  firmware::TaskConfig cfg;
+  sequences::HomingProgram program(sequences::HomingPlan::feeder_default(), rig.image(), rig.io(), rig.alarms());
+  firmware::TaskConfig cfg = rig.task_config();
   cfg.period = std::chrono::microseconds(period_us);
-  firmware::CyclicTask task(cfg, clock, *rig.io, program, rig.alarms, meter);
+  firmware::CyclicTask task(cfg, clock, rig.io(), program, rig.alarms(), meter);
   task.run_until([] { return false; }, hal::from_seconds(o.seconds));
   Result r;
   r.p50 = pct(clock.wake_us(), 0.50);

@@ -7,7 +7,8 @@
 
 #include "atomic_file.hpp"
 #include "commands.hpp"
-#include "cycle_run.hpp"
+#include "pick_record.hpp"
+#include "rig/cycle_test.hpp"
 #include "seed_study.hpp"
 #include "trace_recorder.hpp"
 
@@ -17,7 +18,7 @@ namespace {
 
 struct Options {
   CommonOptions common;
-  CycleTestOptions test;
+  rig::CycleTestOptions test;
   std::vector<double> rates{16, 20, 24};
   std::string json_file;
   std::string picks_file;
@@ -26,7 +27,7 @@ struct Options {
   bool progress = true;
 };
 
-nlohmann::json to_json(const RateResult& r) {
+nlohmann::json to_json(const rig::RateResult& r) {
   nlohmann::json j = {{"rate_per_min", r.rate_per_min},
                       {"cycle_s", std::round(r.cycle_s * 1e4) / 1e4},
                       {"achieved_rate_per_min", std::round(r.achieved_rate_per_min * 100) / 100},
@@ -65,7 +66,7 @@ nlohmann::json to_json(const RateResult& r) {
   return j;
 }
 
-Progress progress_bar(bool enabled, double rate) {
+rig::Progress progress_bar(bool enabled, double rate) {
   if (!enabled || !isatty(STDERR_FILENO)) return {};
   return [rate](int done, int total) {
     const int width = 30;
@@ -90,7 +91,7 @@ StudyProgress study_progress(bool enabled) {
   };
 }
 
-void print_table(const std::vector<RateResult>& rows, const Options& o) {
+void print_table(const std::vector<rig::RateResult>& rows, const Options& o) {
   std::printf("cycle test: %d-cell trays x %d, seed %llu, plug model %s\n", o.test.tray_cells,
               o.test.trays, static_cast<unsigned long long>(o.test.seed), o.test.plug.c_str());
   std::printf("%-9s %7s %9s %6s %10s %6s %6s %6s %8s\n", "rate/min", "cycle_s", "achieved", "cells",
@@ -117,10 +118,11 @@ void print_table(const std::vector<RateResult>& rows, const Options& o) {
 
 // Highest rate whose every row keeps its slot: step up by 1/min, then halve the step.
 std::pair<double, std::string> find_max_rate(const Options& o) {
-  CycleTestOptions t = o.test;
+  rig::CycleTestOptions t = o.test;
   t.trays = 1;
+  const rig::ConfigFolder config = config_folder(o.common);
   auto keeps_up = [&](double rate, std::string* why) {
-    const RateResult r = run_cycle_test(o.common, t, rate);
+    const rig::RateResult r = rig::run_cycle_test(config, t, rate);
     if (why) *why = r.limited_by.empty() ? (r.alarm ? *r.alarm : "") : r.limited_by;
     return !r.alarm && r.late_cycles == 0;
   };
@@ -160,7 +162,7 @@ void run(Options& o) {
     return;
   }
   if (o.seeds > 1) {
-    const SeedStudy study = run_seeds(o.common, o.test, o.rates, o.seeds, study_progress(o.progress));
+    const SeedStudy study = run_seeds(config_folder(o.common), o.test, o.rates, o.seeds, study_progress(o.progress));
     std::fputs(format_seed_study(study).c_str(), stdout);
     std::fflush(stdout);
     if (!o.json_file.empty()) write_file_atomic(o.json_file, to_json(study).dump(2) + "\n");
@@ -175,17 +177,18 @@ void run(Options& o) {
     picks.open(o.picks_file);
     if (!picks) throw hal::ConfigError("--picks " + o.picks_file + ": cannot write");
   }
-  std::vector<RateResult> results;
+  std::vector<rig::RateResult> results;
+  const rig::ConfigFolder config = config_folder(o.common);
   for (double rate : o.rates) {
-    CycleTestOptions t = o.test;
+    rig::CycleTestOptions t = o.test;
     if (picks.is_open())
       t.on_pick = [&picks, rate, plug = o.test.plug](const PickRecord& r) {
-        nlohmann::json j = to_json(r);
+        nlohmann::json j = tools::to_json(r);
         j["rate_per_min"] = rate;
         j["plug"] = plug;
         picks << j.dump() << '\n' << std::flush;  // a line per pick, kept if the run stops
       };
-    results.push_back(run_cycle_test(o.common, t, rate, progress_bar(o.progress, rate)));
+    results.push_back(rig::run_cycle_test(config, t, rate, progress_bar(o.progress, rate)));
   }
   print_table(results, o);
   if (!o.json_file.empty()) {

@@ -16,7 +16,8 @@
 #include "plant/dem/dem_plug_model.hpp"
 #include "plant/dem/engine.hpp"
 #include "plant/dem/pick.hpp"
-#include "cycle_run.hpp"
+#include "app.hpp"
+#include "rig/cycle_test.hpp"
 #include "pick_record.hpp"
 
 namespace rowfeed::tools {
@@ -111,7 +112,7 @@ void run_fit(const DemOptions& o) {
   const auto t0 = Clock::now();
   if (o.variants < 1 || o.variants > 16)
     throw hal::ConfigError("dem: --variants: expected 1..16, got " + std::to_string(o.variants));
-  const dem::SurrogateFitSpec spec = o.machine_paths ? machine_fit_spec(o.common, o.rate_per_min) : dem::seed000_fit_spec();
+  const dem::SurrogateFitSpec spec = o.machine_paths ? rig::machine_fit_spec(config_folder(o.common), o.rate_per_min) : dem::seed000_fit_spec();
   const dem::SurrogateFit fit = dem::fit_surrogate(mo, o.variants, 12, spec);
   nlohmann::json j = fit.to_json();
   j["tray"] = 72;

@@ -9,11 +9,11 @@
 
 #include "atomic_file.hpp"
 #include "commands.hpp"
-#include "cycle_run.hpp"
+#include "rig/cycle_test.hpp"
 #include "plant/claw.hpp"
 #include "plot_svg.hpp"
 #include "seed_study.hpp"
-#include "stepper_feeder.hpp"
+#include "rig/feeder_run.hpp"
 
 namespace rowfeed::tools {
 
@@ -36,26 +36,26 @@ struct CycleSample {
 
 /// One row (row 0 of the first tray) scan by scan, times from the row's start (TO_ROW).
 std::vector<CycleSample> one_cycle(const PlotOptions& o) {
-  FeederSimOptions so;
-  so.tray_cells = o.tray_cells;
-  so.seed = o.seed;
+  rig::FeederRunOptions so;
+  so.world.tray_cells = o.tray_cells;
+  so.world.seed = o.seed;
   so.rate_per_min = o.rate;
-  FeederSim sim(o.common, so);
+  rig::FeederRun sim(config_folder(o.common), so);
   sim.program->start();
   std::vector<CycleSample> out;
   double t0 = -1;
   while (sim.program->counters().rows < 1 && hal::to_seconds(sim.last_scan_time()) < 120.0 &&
-         !sim.rig.alarms.any_active()) {
+         !sim.rig.alarms().any_active()) {
     sim.scan();
     const std::string& step = sim.program->chain().active_name();
     if (t0 < 0 && step == "TO_ROW") t0 = hal::to_seconds(sim.last_scan_time());
     if (t0 < 0) continue;
-    const auto& st = sim.rig.backend->state();
+    const auto& st = sim.rig.sim()->state();
     out.push_back({hal::to_seconds(sim.last_scan_time()) - t0, step, st.horizontal.position_mm,
                    st.vertical.position_mm, st.spread.position_mm, st.rod.rod_mm, st.claw.tip_z_mm,
                    st.claw.tip_gap_mm});
   }
-  if (auto a = sim.rig.alarms.first_active()) throw hal::ConfigError("plot: the run raised " + a->name);
+  if (auto a = sim.rig.alarms().first_active()) throw hal::ConfigError("plot: the run raised " + a->name);
   return out;
 }
 
@@ -132,13 +132,14 @@ std::string timing_svg(const PlotOptions& o) {
 
 nlohmann::json load_or_run(const PlotOptions& o, const std::vector<double>& rates) {
   if (!o.from.empty()) return hal::load_json_file(o.from);
+  const rig::ConfigFolder config = config_folder(o.common);
   nlohmann::json j = {{"tray", o.tray_cells}, {"trays", o.trays}, {"rates", nlohmann::json::array()}};
-  CycleTestOptions t;
+  rig::CycleTestOptions t;
   t.tray_cells = o.tray_cells;
   t.trays = o.trays;
   t.seed = o.seed;
   for (double rate : rates) {
-    const RateResult r = run_cycle_test(o.common, t, rate);
+    const rig::RateResult r = rig::run_cycle_test(config, t, rate);
     nlohmann::json cells = nlohmann::json::array();
     for (const auto& cell : r.cells_detail)
       cells.push_back({{"tray", cell.tray}, {"row", cell.row}, {"column", cell.column},

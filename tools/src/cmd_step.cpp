@@ -65,6 +65,7 @@ void register_step(CLI::App& app) {
   auto o = std::make_shared<StepOptions>();
   auto* cmd = app.add_subcommand("step", "step through the feeder sequence: scan, break, force, why");
   add_common_options(*cmd, o->common);
+  add_backend_options(*cmd, o->session.backend);
   cmd->add_option("--script", o->script, "read commands from this file (default: terminal or pipe)");
   cmd->add_option("--tray", o->session.tray_cells, "tray type: 72, 105 or 128")
       ->capture_default_str()

@@ -4,8 +4,8 @@
 #include <cstdio>
 
 #include "commands.hpp"
-#include "cycle_run.hpp"
-#include "stepper_feeder.hpp"
+#include "rig/cycle_test.hpp"
+#include "rig/feeder_run.hpp"
 #include "trace_recorder.hpp"
 
 namespace rowfeed::tools {
@@ -14,7 +14,7 @@ namespace {
 
 struct TraceOptions {
   CommonOptions common;
-  FeederSimOptions sim;
+  rig::FeederRunOptions sim;
   std::string vcd, csv, jsonl;
   int rows = 0;
   double sample_hz = 100.0;
@@ -22,13 +22,13 @@ struct TraceOptions {
 
 }  // namespace
 
-int record_feeder_run(FeederSim& sim, TraceRecorder& rec, int rows) {
-  sim.after_scan = [&] { rec.on_scan(sim.last_scan_time(), sim.rig.backend->state()); };
+int record_feeder_run(rig::FeederRun& sim, TraceRecorder& rec, int rows) {
+  sim.after_scan = [&] { rec.on_scan(sim.last_scan_time(), sim.rig.sim() ? &sim.rig.sim()->state() : nullptr); };
   sim.program->start();
   const int total = rows > 0 ? rows : sim.recipe.rows * sim.trays;
   const double max_s = 30.0 + 3.0 * total * sim.recipe.cycle_period_s() + 10.0 * sim.trays;
   while (hal::to_seconds(sim.task->now()) < max_s && sim.program->counters().rows < total &&
-         !sim.program->finished() && !sim.rig.alarms.any_active())
+         !sim.program->finished() && !sim.rig.alarms().any_active())
     sim.scan();
   rec.finish(sim.last_scan_time());
   sim.after_scan = nullptr;
@@ -46,11 +46,14 @@ std::unique_ptr<TraceWriter> writer_for(const std::string& file) {
   throw hal::ConfigError("--trace " + file + ": give a .vcd, .csv or .jsonl file");
 }
 
-int trace_cycle_test(const CommonOptions& common, const CycleTestOptions& opt, double rate_per_min,
+int trace_cycle_test(const CommonOptions& common, const rig::CycleTestOptions& opt, double rate_per_min,
                      const std::string& file) {
-  FeederSim sim(common, FeederSimOptions{opt.tray_cells, opt.trays, opt.seed, rate_per_min, opt.faults, opt.plug,
-                                         opt.recipe_file});
-  TraceRecorder rec(*sim.rig.image);
+  rig::FeederRunOptions fo;
+  fo.world = {opt.tray_cells, opt.trays, opt.seed, opt.faults, opt.plug, opt.dem_params_file, {}};
+  fo.rate_per_min = rate_per_min;
+  fo.recipe_file = opt.recipe_file;
+  rig::FeederRun sim(config_folder(common), fo);
+  TraceRecorder rec(sim.rig.image());
   rec.add_writer(writer_for(file));
   return record_feeder_run(sim, rec, 0);
 }
@@ -63,27 +66,28 @@ void register_trace(CLI::App& app) {
   cmd->add_option("--csv", o->csv, "write CSV: t_s,signal,value,forced");
   cmd->add_option("--jsonl", o->jsonl, "write JSON Lines");
   cmd->add_option("--rows", o->rows, "stop after this many rows (0: every row of every tray)")->capture_default_str();
-  cmd->add_option("--tray", o->sim.tray_cells, "tray type: 72, 105 or 128")
+  cmd->add_option("--tray", o->sim.world.tray_cells, "tray type: 72, 105 or 128")
       ->capture_default_str()
       ->check(CLI::IsMember({72, 105, 128}));
-  cmd->add_option("--trays", o->sim.trays, "trays")->capture_default_str();
-  cmd->add_option("--seed", o->sim.seed, "seed")->capture_default_str();
+  cmd->add_option("--trays", o->sim.world.trays, "trays")->capture_default_str();
+  cmd->add_option("--seed", o->sim.world.seed, "seed")->capture_default_str();
   cmd->add_option("--rate", o->sim.rate_per_min, "picks per minute (default: the recipe's)");
-  cmd->add_option("--fault", o->sim.faults, "inject a plant fault NAME:KIND[@SECONDS] (repeatable)");
+  cmd->add_option("--fault", o->sim.world.faults, "inject a plant fault NAME:KIND[@SECONDS] (repeatable)");
+  add_backend_options(*cmd, o->sim.backend);
   cmd->add_option("--sample-hz", o->sample_hz, "sample rate of positions, simulated time")->capture_default_str();
   cmd->callback([o] {
     apply_log_level(o->common.log_level);
     if (o->vcd.empty() && o->csv.empty() && o->jsonl.empty())
       throw hal::ConfigError("trace: give at least one of --vcd, --csv, --jsonl");
-    FeederSim sim(o->common, o->sim);
-    TraceRecorder rec(*sim.rig.image, o->sample_hz);
+    rig::FeederRun sim(config_folder(o->common), o->sim);
+    TraceRecorder rec(sim.rig.image(), o->sample_hz);
     if (!o->vcd.empty()) rec.add_writer(make_vcd_writer(o->vcd));
     if (!o->csv.empty()) rec.add_writer(make_csv_writer(o->csv));
     if (!o->jsonl.empty()) rec.add_writer(make_jsonl_writer(o->jsonl));
     const int rows = record_feeder_run(sim, rec, o->rows);
     std::printf("trace: %d rows, %.3f s simulated, %llu events\n", rows, hal::to_seconds(sim.task->now()),
                 static_cast<unsigned long long>(rec.events()));
-    if (auto a = sim.rig.alarms.first_active()) {
+    if (auto a = sim.rig.alarms().first_active()) {
       std::printf("ALARM: %s: %s\n", a->name.c_str(), a->text.c_str());
       std::fflush(stdout);
       std::fprintf(stderr, "rowfeed: alarm %s\n", a->name.c_str());

@@ -223,17 +223,4 @@ SurrogateCheck check_surrogate(const plant::dem::SurrogateTable& table,
   return c;
 }
 
-plant::PickOutcome RecordingPlugModel::pick(const plant::PickConditions& c, const plant::Seedling& s) {
-  PickRecord r{c, s, inner_.pick(c, s)};
-  observer_(r);
-  return r.outcome;
-}
-
-std::vector<plant::PickOutcome> RecordingPlugModel::pick_row(std::span<const plant::PickConditions> c,
-                                                             std::span<const plant::Seedling> s) {
-  auto out = inner_.pick_row(c, s);
-  for (std::size_t k = 0; k < out.size(); ++k) observer_(PickRecord{c[k], s[k], out[k]});
-  return out;
-}
-
 }  // namespace rowfeed::tools

@@ -11,15 +11,12 @@
 #include <nlohmann/json.hpp>
 
 #include "plant/dem/dem_plug_model.hpp"
+#include "plant/pick_observer.hpp"
 #include "plant/plug_model.hpp"
 
 namespace rowfeed::tools {
 
-struct PickRecord {
-  plant::PickConditions conditions;
-  plant::Seedling seedling;
-  plant::PickOutcome outcome;
-};
+using plant::PickRecord;
 
 /// The record as JSON: {"conditions": {…, "path": [[t_s, tip_depth_mm, tip_gap_mm,
 /// needle_angle_deg, lift_mm], …]}, "seedling": {…}, "outcome": {…}}.
@@ -48,21 +45,6 @@ struct SurrogateCheck {
 SurrogateCheck check_surrogate(const plant::dem::SurrogateTable& table,
                                const std::vector<PickRecord>& records);
 
-using PickObserver = std::function<void(const PickRecord&)>;
-
-/// A PlugModel that decides through another and reports every decided cell, in call order.
-class RecordingPlugModel : public plant::PlugModel {
- public:
-  RecordingPlugModel(plant::PlugModel& inner, PickObserver observer)
-      : inner_(inner), observer_(std::move(observer)) {}
-  std::string name() const override { return inner_.name(); }
-  plant::PickOutcome pick(const plant::PickConditions& c, const plant::Seedling& s) override;
-  std::vector<plant::PickOutcome> pick_row(std::span<const plant::PickConditions> c,
-                                           std::span<const plant::Seedling> s) override;
-
- private:
-  plant::PlugModel& inner_;
-  PickObserver observer_;
-};
+using plant::PickObserver;
 
 }  // namespace rowfeed::tools

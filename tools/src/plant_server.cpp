@@ -29,9 +29,8 @@ constexpr int kForceEnable = 1000, kForceValue = 1100, kScoreRegs = 1000;
 struct PlantServer::Impl {
   PlantServerOptions opt;
   IoMap map;
-  std::unique_ptr<SimRig> rig;
+  std::unique_ptr<rig::Rig> rig;  // the sim backend and its world; the rig's firmware side is unused
   std::unique_ptr<hal::sim::SimBackdoor> door;
-  std::unique_ptr<Scoring> scoring;
   modbus_t* ctx = nullptr;
   modbus_mapping_t* mb = nullptr;
   int listen_fd = -1;
@@ -61,7 +60,7 @@ struct PlantServer::Impl {
   std::uint8_t* bits(Table tb) { return tb == Table::discrete_input ? mb->tab_input_bits : mb->tab_bits; }
 
   void publish() {
-    auto& sim = *rig->backend;
+    auto& sim = *rig->sim();
     const bool little = map.word_order_little;
     for (const auto& [name, p] : map.digital_inputs)
       bits(p.table)[p.address] = sim.digital_input(name)->value() ? 1 : 0;
@@ -78,24 +77,25 @@ struct PlantServer::Impl {
       encode(s.commanded_speed_mm_s, b.format, little, r + 2 + n);
     }
     if (map.lockstep_ack) regs(map.lockstep_ack->table)[map.lockstep_ack->address] = step_ack;
-    const plant::Score sc = scoring->score();
-    const int v[] = {sc.cells, sc.seedlings, sc.not_picked, sc.broken, sc.missed_cup, sc.success, scoring->rows_decided()};
+    const plant::Score sc = rig->world()->score();
+    const int v[] = {sc.cells,      sc.seedlings, sc.not_picked, sc.broken, sc.missed_cup, sc.success,
+                     rig->world()->handling().rows_decided()};
     for (int i = 0; i < 7; ++i) mb->tab_input_registers[kScoreRegs + i] = static_cast<std::uint16_t>(v[i]);
     mb->tab_input_registers[kScoreRegs + 10] = static_cast<std::uint16_t>(steps >> 16);
     mb->tab_input_registers[kScoreRegs + 11] = static_cast<std::uint16_t>(steps);
   }
 
   void step() {
-    rig->backend->write(t, period);
+    rig->sim()->write(t, period);
     t += period;
-    rig->backend->read(t, period);
+    rig->sim()->read(t, period);
     ++steps;
     publish();
   }
 
   // Whatever a client may have written: outputs, axis commands, forces, the step request.
   void after_write() {
-    auto& sim = *rig->backend;
+    auto& sim = *rig->sim();
     const bool little = map.word_order_little;
     for (const auto& [name, p] : map.digital_outputs) sim.digital_output(name)->set(mb->tab_bits[p.address] != 0);
     for (const auto& [name, a] : map.analog_outputs)
@@ -173,19 +173,19 @@ struct PlantServer::Impl {
 PlantServer::PlantServer(const PlantServerOptions& o) : impl_(std::make_unique<Impl>()) {
   auto& I = *impl_;
   I.opt = o;
-  I.period = std::chrono::microseconds(o.period_us);
   const std::string map_path = o.io_map.empty() ? config_file(o.common, "io_map.json") : o.io_map;
   I.map = IoMap::load(map_path);
   const Endpoint ep = Endpoint::parse(o.listen);
   const bool loopback = ep.host.rfind("127.", 0) == 0 || ep.host == "localhost";
   if (!loopback && !o.allow_remote)
     throw hal::ConfigError("--listen " + o.listen + ": not a loopback address (add --allow-remote to expose the plant)");
-  I.rig = std::make_unique<SimRig>(o.common, o.rig);
-  I.map.check_covers(I.rig->symbols, map_path);
+  const rig::ConfigFolder config = config_folder(o.common);
+  I.rig = std::make_unique<rig::Rig>(config, o.world);
+  I.period = I.rig->task_config().period;  // plc.json: the controller must scan at the same
+  I.map.check_covers(config.symbols, map_path);
   for (const auto& [name, b] : I.map.axes)
-    if (!I.rig->backend->pulse_axis(name)) throw hal::ConfigError(map_path + ": axes." + name + ": the plant has no such axis");
-  I.door = std::make_unique<hal::sim::SimBackdoor>(*I.rig->backend);
-  I.scoring = std::make_unique<Scoring>(o.common, o.rig.seed, *I.rig->backend);
+    if (!I.rig->sim()->pulse_axis(name)) throw hal::ConfigError(map_path + ": axes." + name + ": the plant has no such axis");
+  I.door = std::make_unique<hal::sim::SimBackdoor>(*I.rig->sim());
 
   int n_coils = kForceValue + 100, n_di = 1, n_hr = 1, n_ir = kScoreRegs + 12;
   auto grow = [](int& n, int last) { n = std::max(n, last + 1); };
@@ -231,7 +231,7 @@ PlantServer::PlantServer(const PlantServerOptions& o) : impl_(std::make_unique<I
     throw std::runtime_error("plant-server: cannot listen on " + o.listen + ": " + modbus_strerror(errno));
   I.bound_port = ep.port;
 
-  I.rig->backend->read(I.t, I.period);
+  I.rig->sim()->read(I.t, I.period);
   I.publish();
 }
 
@@ -239,7 +239,7 @@ PlantServer::~PlantServer() = default;
 int PlantServer::port() const { return impl_->bound_port; }
 std::uint64_t PlantServer::steps() const { return impl_->steps; }
 std::uint64_t PlantServer::idle_closed() const { return impl_->idle_closed; }
-nlohmann::json PlantServer::score_json() const { return impl_->scoring->to_json(); }
+nlohmann::json PlantServer::score_json() const { return tools::score_json(*impl_->rig->world()); }
 
 void PlantServer::serve(const std::atomic<bool>& stop) {
   auto& I = *impl_;
@@ -325,16 +325,13 @@ void register_plant_server(CLI::App& app) {
   cmd->add_option("--listen", o->listen, "HOST:PORT to listen on (loopback unless --allow-remote)")->capture_default_str();
   cmd->add_flag("--allow-remote", o->allow_remote, "allow a non-loopback --listen address");
   cmd->add_option("--io-map", o->io_map, "I/O map JSON (default: config/io_map.json)");
-  cmd->add_option("--tray", o->rig.tray_cells, "tray type: 72, 105 or 128")
+  cmd->add_option("--tray", o->world.tray_cells, "tray type: 72, 105 or 128")
       ->check(CLI::IsMember({72, 105, 128}))
       ->capture_default_str();
-  cmd->add_option("--trays", o->rig.trays, "trays in the magazine")->capture_default_str();
-  cmd->add_option("--seed", o->rig.seed, "seed of the run's one random generator")->capture_default_str();
-  cmd->add_option("--fault", o->rig.faults, "inject a plant fault NAME:KIND[@SECONDS] (repeatable)");
+  cmd->add_option("--trays", o->world.trays, "trays in the magazine")->capture_default_str();
+  cmd->add_option("--seed", o->world.seed, "seed of the run's one random generator")->capture_default_str();
+  cmd->add_option("--fault", o->world.faults, "inject a plant fault NAME:KIND[@SECONDS] (repeatable)");
   cmd->add_flag("--lockstep", o->lockstep, "advance one period per step request (deterministic)");
-  cmd->add_option("--period-us", o->period_us, "scan period the plant advances by, us")
-      ->check(CLI::Range(100, 1000000))
-      ->capture_default_str();
   cmd->add_option("--max-clients", o->max_clients, "connections served at once")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();

@@ -30,10 +30,9 @@ struct PlantServerOptions {
   CommonOptions common;
   std::string listen = "127.0.0.1:1502";
   std::string io_map;  ///< empty: config/io_map.json
-  SimRig::Options rig;
+  rig::WorldChoice world;
   bool lockstep = false;
   bool allow_remote = false;  ///< bind to a non-loopback address
-  int period_us = 1000;
   int max_clients = 4;
   /// A connection that sends no complete request for this long (wall clock) is closed, so a
   /// silent or half-open client cannot hold a slot for ever. ms, > 0.

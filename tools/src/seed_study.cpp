@@ -69,7 +69,7 @@ std::string SeedRun::alarm_name() const {
   return alarm->substr(0, alarm->find(':'));
 }
 
-SeedRun seed_run(std::uint64_t seed, const RateResult& r) {
+SeedRun seed_run(std::uint64_t seed, const rig::RateResult& r) {
   SeedRun s;
   s.seed = seed;
   s.rate_per_min = r.rate_per_min;
@@ -134,7 +134,7 @@ int SeedStudy::alarmed() const {
   return static_cast<int>(std::count_if(runs.begin(), runs.end(), [](const SeedRun& r) { return !r.completed(); }));
 }
 
-SeedStudy run_seeds(const CommonOptions& common, const CycleTestOptions& base, const std::vector<double>& rates,
+SeedStudy run_seeds(const rig::ConfigFolder& config, const rig::CycleTestOptions& base, const std::vector<double>& rates,
                     int seeds, const StudyProgress& progress) {
   SeedStudy s;
   s.tray_cells = base.tray_cells;
@@ -145,10 +145,10 @@ SeedStudy run_seeds(const CommonOptions& common, const CycleTestOptions& base, c
   const int total = static_cast<int>(rates.size()) * seeds;
   for (double rate : rates) {
     for (int k = 0; k < seeds; ++k) {
-      CycleTestOptions t = base;
+      rig::CycleTestOptions t = base;
       t.seed = base.seed + static_cast<std::uint64_t>(k);
       if (progress) progress(static_cast<int>(s.runs.size()), total, rate, t.seed);
-      s.runs.push_back(seed_run(t.seed, run_cycle_test(common, t, rate)));
+      s.runs.push_back(seed_run(t.seed, rig::run_cycle_test(config, t, rate)));
     }
   }
   if (progress && total > 0) progress(total, total, rates.back(), s.runs.back().seed);

@@ -13,7 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "cycle_run.hpp"
+#include "rig/cycle_test.hpp"
 #include "stats.hpp"
 
 namespace rowfeed::tools {
@@ -48,14 +48,14 @@ Proportion proportion(int count, int n);
 struct SeedRun {
   std::uint64_t seed = 0;
   double rate_per_min = 0;
-  std::optional<std::string> alarm;  ///< the RateResult's alarm text; set: the run stopped
+  std::optional<std::string> alarm;  ///< the rig::RateResult's alarm text; set: the run stopped
   int seedlings = 0, pick_failures = 0, broken = 0, drop_failures = 0, late_cycles = 0;
   double success_pct = 0;
   bool completed() const { return !alarm; }
   /// The alarm's name (its text up to the first ':'), "" for a completed run.
   std::string alarm_name() const;
 };
-SeedRun seed_run(std::uint64_t seed, const RateResult& r);
+SeedRun seed_run(std::uint64_t seed, const rig::RateResult& r);
 
 /// Everything reported for one rate. Means and pooled figures are over completed runs only.
 struct RateStudy {
@@ -93,7 +93,7 @@ using StudyProgress = std::function<void(int done, int total, double rate_per_mi
 
 /// Runs base at every rate for seeds base.seed, base.seed + 1, …, base.seed + seeds - 1 and
 /// pools them. An alarmed run is recorded, not thrown.
-SeedStudy run_seeds(const CommonOptions& common, const CycleTestOptions& base, const std::vector<double>& rates,
+SeedStudy run_seeds(const rig::ConfigFolder& config, const rig::CycleTestOptions& base, const std::vector<double>& rates,
                     int seeds, const StudyProgress& progress = {});
 
 /// The report for people: per-rate means, the pooled table beside the trial, which

@@ -122,18 +122,21 @@ const std::vector<std::string>& StepperSession::command_names() {
 }
 
 StepperSession::StepperSession(const CommonOptions& common, const Options& opt)
-    : sim_(common, [&] {
-        FeederSimOptions so;
-        so.tray_cells = opt.tray_cells;
-        so.trays = opt.trays;
-        so.seed = opt.seed;
+    : sim_(config_folder(common), [&] {
+        rig::FeederRunOptions so;
+        so.world.tray_cells = opt.tray_cells;
+        so.world.trays = opt.trays;
+        so.world.seed = opt.seed;
+        so.backend = opt.backend;
         return so;
       }()) {}
 
 void StepperSession::set_trace(TraceRecorder* rec) {
   trace_ = rec;
   if (trace_)
-    sim_.after_scan = [this] { trace_->on_scan(sim_.last_scan_time(), sim_.rig.backend->state()); };
+    sim_.after_scan = [this] {
+      trace_->on_scan(sim_.last_scan_time(), sim_.rig.sim() ? &sim_.rig.sim()->state() : nullptr);
+    };
   else
     sim_.after_scan = nullptr;
 }
@@ -143,7 +146,7 @@ void StepperSession::scan_once() {
     auto writes = std::move(pending_writes_);
     pending_writes_.clear();
     sim_.hooked->before = [this, writes] {
-      for (const auto& [sym, v] : writes) sim_.rig.image->set_value(*sym, v);
+      for (const auto& [sym, v] : writes) sim_.rig.image().set_value(*sym, v);
     };
   }
   sim_.scan();
@@ -153,7 +156,7 @@ hal::Duration StepperSession::last_scan_time() const { return sim_.last_scan_tim
 
 std::set<std::string> StepperSession::active_alarms() const {
   std::set<std::string> s;
-  for (const auto& a : sim_.rig.alarms.list())
+  for (const auto& a : sim_.rig.alarms().list())
     if (a.active) s.insert(a.name);
   return s;
 }
@@ -176,7 +179,7 @@ std::string StepperSession::ready_transition() const {
 
 bool StepperSession::eval(const Break& b) const {
   if (b.on_step) return sim_.program->chain().active() == b.step;
-  const double v = sim_.rig.image->get_value(*sim_.rig.symbols.find(b.signal));
+  const double v = sim_.rig.image().get_value(*sim_.rig.config().symbols.find(b.signal));
   if (b.op == "==") return v == b.value;
   if (b.op == "!=") return v != b.value;
   if (b.op == ">") return v > b.value;
@@ -199,7 +202,7 @@ StepperSession::Stop StepperSession::check_stops(int /*prev_step*/, const std::s
     b.was_true = now;
   }
   if (stop != Stop::none) return stop;
-  for (const auto& a : sim_.rig.alarms.list())
+  for (const auto& a : sim_.rig.alarms().list())
     if (a.active && !alarms_before.count(a.name)) {
       why = "alarm " + a.name + ": " + a.text;
       return Stop::alarm;
@@ -217,11 +220,11 @@ StepperSession::Stop StepperSession::check_stops(int /*prev_step*/, const std::s
 
 const hal::Symbol* StepperSession::resolve_signal(const std::string& word, std::string& err) const {
   std::vector<std::string> names;
-  for (const auto& s : sim_.rig.symbols.symbols()) names.push_back(s.name);
+  for (const auto& s : sim_.rig.config().symbols.symbols()) names.push_back(s.name);
   auto m = prefixed(names, word);
-  if (m.size() == 1) return sim_.rig.symbols.find(m[0]);
+  if (m.size() == 1) return sim_.rig.config().symbols.find(m[0]);
   if (m.empty())
-    err = "unknown signal '" + word + "'; nearest: " + join(sim_.rig.symbols.nearest(word));
+    err = "unknown signal '" + word + "'; nearest: " + join(sim_.rig.config().symbols.nearest(word));
   else
     err = "ambiguous signal '" + word + "': " + join(m);
   return nullptr;
@@ -245,10 +248,10 @@ std::vector<std::string> StepperSession::complete(const std::string& line) const
   } else {
     const std::string cmd = lower(w[0]);
     std::vector<std::string> signals, steps;
-    for (const auto& s : sim_.rig.symbols.symbols()) signals.push_back(s.name);
+    for (const auto& s : sim_.rig.config().symbols.symbols()) signals.push_back(s.name);
     for (const auto& s : sim_.program->chain().steps()) steps.push_back(s.name);
     if (cmd == "mode") pool = kModes;
-    else if (cmd == "jog") pool = feeder_axes();
+    else if (cmd == "jog") pool = rig::feeder_axes();
     else if (cmd == "run") pool = pos == 1 ? std::vector<std::string>{"to", "for"} : steps;
     else if (cmd == "break") {
       if (pos == 1) pool = {"step", "when"};
@@ -264,11 +267,11 @@ std::vector<std::string> StepperSession::complete(const std::string& line) const
 std::string StepperSession::status_line(const std::vector<double>& before,
                                         const std::vector<char>& forced_before) const {
   const auto& chain = sim_.program->chain();
-  const auto& syms = sim_.rig.symbols.symbols();
+  const auto& syms = sim_.rig.config().symbols.symbols();
   std::vector<std::string> changed;
   for (size_t i = 0; i < syms.size(); ++i) {
-    const double v = sim_.rig.image->get_value(syms[i]);
-    const bool f = sim_.rig.image->is_forced(syms[i].address);
+    const double v = sim_.rig.image().get_value(syms[i]);
+    const bool f = sim_.rig.image().is_forced(syms[i].address);
     if (v != before[i] || f != static_cast<bool>(forced_before[i]))
       changed.push_back(syms[i].name + " " + num(before[i]) + (forced_before[i] ? "F" : "") + "->" + num(v) +
                         (f ? "F" : ""));
@@ -278,8 +281,8 @@ std::string StepperSession::status_line(const std::vector<double>& before,
   if (!watch_.empty()) {
     std::vector<std::string> w;
     for (const auto* sym : watch_)
-      w.push_back(sym->name + "=" + num(sim_.rig.image->get_value(*sym)) +
-                  (sim_.rig.image->is_forced(sym->address) ? "F" : ""));
+      w.push_back(sym->name + "=" + num(sim_.rig.image().get_value(*sym)) +
+                  (sim_.rig.image().is_forced(sym->address) ? "F" : ""));
     s += "watch: " + join(w, " ") + "\n";
   }
   return s;
@@ -288,12 +291,12 @@ std::string StepperSession::status_line(const std::vector<double>& before,
 std::string StepperSession::execute(const std::string& line) {
   const auto words = split(line);
   if (words.empty() || words[0][0] == '#') return {};
-  const auto& syms = sim_.rig.symbols.symbols();
+  const auto& syms = sim_.rig.config().symbols.symbols();
   std::vector<double> before;
   std::vector<char> forced_before;
   for (const auto& s : syms) {
-    before.push_back(sim_.rig.image->get_value(s));
-    forced_before.push_back(sim_.rig.image->is_forced(s.address));
+    before.push_back(sim_.rig.image().get_value(s));
+    forced_before.push_back(sim_.rig.image().is_forced(s.address));
   }
   std::string out;
   const std::string err = dispatch(words, out);
@@ -307,7 +310,7 @@ std::string StepperSession::dispatch(const std::vector<std::string>& w, std::str
   const std::string cmd = resolve(command_names(), w[0], "command", err);
   if (cmd.empty()) return err;
   auto& chain = sim_.program->chain();
-  auto& image = *sim_.rig.image;
+  auto& image = sim_.rig.image();
 
   if (cmd == "scan") {
     double n = 1;
@@ -388,7 +391,7 @@ std::string StepperSession::dispatch(const std::vector<std::string>& w, std::str
   } else if (cmd == "alarms") {
     cmd_alarms(out);
   } else if (cmd == "ack") {
-    sim_.rig.alarms.acknowledge_all();
+    sim_.rig.alarms().acknowledge_all();
     out += "alarms acknowledged; " + std::to_string(active_alarms().size()) + " still active\n";
   } else if (cmd == "mode") {
     if (w.size() != 2) return "mode: auto|single|step|manual expected";
@@ -401,7 +404,7 @@ std::string StepperSession::dispatch(const std::vector<std::string>& w, std::str
     out += std::string("mode ") + sequences::to_string(sim_.program->mode()) + "\n";
   } else if (cmd == "jog") {
     if (w.size() != 3) return "jog: AXIS +-MM expected";
-    const std::string axis = resolve(feeder_axes(), w[1], "axis", err);
+    const std::string axis = resolve(rig::feeder_axes(), w[1], "axis", err);
     if (axis.empty()) return err;
     double mm = 0;
     if (!parse_value(w[2], mm)) return "jog: '" + w[2] + "' is not a distance in mm";
@@ -415,7 +418,8 @@ std::string StepperSession::dispatch(const std::vector<std::string>& w, std::str
     out += cmd + ": requested\n";
   } else if (cmd == "estop") {
     const bool release = w.size() > 1 && (lower(w[1]) == "release" || lower(w[1]) == "off");
-    sim_.backdoor.set_panel("estop_ok", release);
+    if (!sim_.backdoor) return "estop: only on the simulated machine (with --hal modbus press the real one)";
+    sim_.backdoor->set_panel("estop_ok", release);
     scan_once();
     out += release ? "E-stop released (reset to clear the alarm)\n" : "E-stop pressed (estop release to let go)\n";
   } else if (cmd == "reset") {
@@ -556,7 +560,7 @@ void StepperSession::cmd_why(std::string& out) const {
 }
 
 void StepperSession::cmd_image(std::string& out) const {
-  const auto& image = *sim_.rig.image;
+  const auto& image = sim_.rig.image();
   const std::pair<const char*, std::vector<hal::Area>> groups[] = {
       {"inputs", {hal::Area::input, hal::Area::analog_input}},
       {"outputs", {hal::Area::output, hal::Area::analog_output}},
@@ -565,7 +569,7 @@ void StepperSession::cmd_image(std::string& out) const {
     out += std::string(title) + ":\n";
     int n = 0;
     for (auto area : areas)
-      for (const auto* s : sim_.rig.symbols.in_area(area)) {
+      for (const auto* s : sim_.rig.config().symbols.in_area(area)) {
         char b[160];
         const bool f = image.is_forced(s->address);
         std::snprintf(b, sizeof b, "  %-7s %-18s %10s %s%s\n", s->address.str().c_str(), s->name.c_str(),
@@ -590,7 +594,7 @@ void StepperSession::cmd_steps(std::string& out) const {
 }
 
 void StepperSession::cmd_alarms(std::string& out) const {
-  const auto& list = sim_.rig.alarms.list();
+  const auto& list = sim_.rig.alarms().list();
   if (list.empty()) out += "no alarms\n";
   for (const auto& a : list)
     out += "  " + a.name + " " + (a.active ? "active" : "gone") + ", " + (a.acknowledged ? "acked" : "unacked") +

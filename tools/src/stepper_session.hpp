@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "stepper_feeder.hpp"
+#include "rig/feeder_run.hpp"
 #include "trace_recorder.hpp"
 
 namespace rowfeed::tools {
@@ -24,6 +24,7 @@ class StepperSession {
     int tray_cells = 72;
     int trays = 1;
     std::uint64_t seed = 1;
+    rig::BackendChoice backend;
   };
   StepperSession(const CommonOptions& common, const Options& opt);
 
@@ -35,7 +36,7 @@ class StepperSession {
   std::vector<std::string> complete(const std::string& line) const;
   static const std::vector<std::string>& command_names();
 
-  FeederSim& sim() { return sim_; }
+  rig::FeederRun& sim() { return sim_; }
   /// Record every scan to `rec` (not owned; nullptr: none).
   void set_trace(TraceRecorder* rec);
 
@@ -69,7 +70,7 @@ class StepperSession {
   void cmd_steps(std::string& out) const;
   void cmd_alarms(std::string& out) const;
 
-  FeederSim sim_;
+  rig::FeederRun sim_;
   std::vector<Break> breaks_;
   int next_break_id_ = 1;
   std::vector<const hal::Symbol*> watch_;

@@ -152,7 +152,7 @@ void TraceRecorder::emit(const TraceEvent& e) {
   for (auto& w : writers_) w->event(e);
 }
 
-void TraceRecorder::on_scan(hal::Duration now, const plant::MachineState& st) {
+void TraceRecorder::on_scan(hal::Duration now, const plant::MachineState* state) {
   const std::int64_t t = std::chrono::duration_cast<std::chrono::microseconds>(now).count();
   const auto& syms = image_.symbols().symbols();
   for (std::size_t i = 0; i < syms.size(); ++i) {
@@ -164,7 +164,8 @@ void TraceRecorder::on_scan(hal::Duration now, const plant::MachineState& st) {
       emit({t, i, v, f});
     }
   }
-  if (first_ || t >= next_sample_us_) {
+  if (state && (first_ || t >= next_sample_us_)) {
+    const plant::MachineState& st = *state;
     const double v[kSampledCount] = {st.horizontal.position_mm, st.vertical.position_mm, st.spread.position_mm,
                                      st.rod.rod_mm, st.claw.tip_z_mm, st.claw.tip_gap_mm};
     for (std::size_t k = 0; k < kSampledCount; ++k) {

@@ -13,6 +13,8 @@
 #include "firmware/process_image.hpp"
 #include "hal/clock.hpp"
 #include "plant/machine.hpp"
+#include "rig/cycle_test.hpp"
+#include "rig/feeder_run.hpp"
 
 namespace rowfeed::tools {
 
@@ -55,8 +57,9 @@ class TraceRecorder {
   TraceRecorder(const firmware::ProcessImage& image, double sample_hz = 100.0);
   void add_writer(std::unique_ptr<TraceWriter> w);
   /// After a scan at simulated time `now`: emit what changed since the last call (the first
-  /// call emits every channel).
-  void on_scan(hal::Duration now, const plant::MachineState& state);
+  /// call emits every channel). `state`: the simulated machine's, for the sampled positions;
+  /// nullptr when the machine is behind another backend (signals only).
+  void on_scan(hal::Duration now, const plant::MachineState* state);
   void finish(hal::Duration now);
   const std::vector<TraceChannel>& channels() const { return channels_; }
   std::uint64_t events() const { return events_; }
@@ -75,15 +78,13 @@ class TraceRecorder {
   std::uint64_t events_ = 0;
 };
 
-struct FeederSim;
 /// Start the feeder and scan until `rows` rows are done (0: every tray), an alarm, or a time
 /// bound, recording every scan; finishes the recorder. Returns the rows done.
-int record_feeder_run(FeederSim& sim, TraceRecorder& rec, int rows);
+int record_feeder_run(rig::FeederRun& sim, TraceRecorder& rec, int rows);
 
-struct CycleTestOptions;
 /// The hook of `cycletest --trace FILE`: the same run (options, seed, rate) recorded again into
 /// FILE, its format by extension (.vcd, .csv, .jsonl). Returns the rows recorded.
-int trace_cycle_test(const CommonOptions& common, const CycleTestOptions& opt, double rate_per_min,
+int trace_cycle_test(const CommonOptions& common, const rig::CycleTestOptions& opt, double rate_per_min,
                      const std::string& file);
 
 }  // namespace rowfeed::tools

@@ -1,6 +1,7 @@
 #include "plant/dem/dem_plug_model.hpp"
 
 #include <algorithm>
+#include <filesystem>
 #include <atomic>
 #include <cmath>
 #include <functional>
@@ -313,6 +314,19 @@ SurrogateFit fit_surrogate(const DemModelOptions& options, int variants, int che
     fit.lifted_agreement = static_cast<double>(agree) / checks;
   }
   return fit;
+}
+
+void register_plug_models(plant::PlugModelRegistry& registry) {
+  registry.add("dem", "particles, slow", true, [](const plant::PlugModelSource& s) {
+    DemModelOptions o;
+    o.cache_dir = default_packing_cache_dir();  // settled once, reused by later runs
+    if (!s.params_file.empty()) o.params = dem_params_from_json(hal::load_json_file(s.params_file));
+    return std::make_unique<DemPlugModel>(o);
+  });
+  registry.add("surrogate", "table fitted from dem", false, [](const plant::PlugModelSource& s) {
+    return std::make_unique<SurrogatePlugModel>(
+        SurrogatePlugModel::load((std::filesystem::path(s.data_dir) / "surrogate_72.json").string()));
+  });
 }
 
 }  // namespace rowfeed::plant::dem

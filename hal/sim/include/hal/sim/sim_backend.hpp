@@ -32,6 +32,7 @@
 #include "hal/sim/pulse_generator.hpp"
 #include "hal/symbol_table.hpp"
 #include "plant/machine.hpp"
+#include "plant/world.hpp"
 
 namespace rowfeed::hal::sim {
 
@@ -54,13 +55,11 @@ class SimBackdoor;
 
 class SimBackend : public hal::Backend {
  public:
-  /// `sim_config`: the map above. `substep`: the plant's fixed step (> 0). `origin` names
-  /// the config in error messages. Throws hal::ConfigError if the Machine refuses
-  /// tray_cells; every mapping error is reported by init() instead.
-  SimBackend(const hal::SymbolTable& symbols, const nlohmann::json& sim_config,
-             plant::Machine::Params machine_params, int tray_cells, int trays,
-             std::uint64_t seed, Duration substep = std::chrono::microseconds{100},
-             std::string origin = "sim config");
+  /// `sim_config`: the map above. `world`: the simulated machine with its seedlings, which
+  /// write() advances (it outlives the backend). `substep`: the plant's fixed step (> 0).
+  /// `origin` names the config in error messages; every mapping error is reported by init().
+  SimBackend(const hal::SymbolTable& symbols, const nlohmann::json& sim_config, plant::World& world,
+             Duration substep = std::chrono::microseconds{100}, std::string origin = "sim config");
   ~SimBackend() override;
   SimBackend(const SimBackend&) = delete;
   SimBackend& operator=(const SimBackend&) = delete;
@@ -87,8 +86,9 @@ class SimBackend : public hal::Backend {
   AnalogOutput* analog_output(std::string_view symbol) override;
   PulseAxis* pulse_axis(std::string_view axis) override;
 
-  plant::Machine& machine() { return machine_; }
-  const plant::MachineState& state() const { return machine_.state(); }
+  plant::Machine& machine() { return world_.machine(); }
+  const plant::MachineState& state() const { return world_.machine().state(); }
+  plant::World& world() { return world_; }
   const Panel& panel() const { return panel_; }
   /// Plant time, advanced by write().
   Duration plant_time() const { return t_; }
@@ -99,11 +99,6 @@ class SimBackend : public hal::Backend {
   const PulseGenerator* generator(std::string_view axis) const;
 
   static SignalNames signal_names();
-
-  /// Called after every plant sub-step with the machine and the sub-step (s): the hook for
-  /// models that watch the machine without being part of it (seedling scoring, traces).
-  using SubstepObserver = std::function<void(plant::Machine&, double dt_s)>;
-  void set_substep_observer(SubstepObserver f) { observer_ = std::move(f); }
 
   // Implementation types, public so that the .cpp's helpers can name them.
   struct Source;
@@ -134,7 +129,7 @@ class SimBackend : public hal::Backend {
   nlohmann::json config_;
   std::string origin_;
   Duration substep_;
-  plant::Machine machine_;
+  plant::World& world_;
   Panel panel_;
   plant::MachineCommands cmd_;
   Status status_;
@@ -148,7 +143,6 @@ class SimBackend : public hal::Backend {
   std::vector<std::unique_ptr<OutputPoint>> outputs_;
   std::vector<std::unique_ptr<AnalogOutputPoint>> analog_outputs_;
   std::vector<std::unique_ptr<Axis>> axes_;
-  SubstepObserver observer_;
 };
 
 }  // namespace rowfeed::hal::sim

@@ -11,6 +11,7 @@
 
 #include "plant/dem/pick.hpp"
 #include "plant/plug_model.hpp"
+#include "plant/plug_registry.hpp"
 
 namespace rowfeed::plant::dem {
 
@@ -74,6 +75,10 @@ class SurrogatePlugModel : public plant::PlugModel {
  private:
   SurrogateTable table_;
 };
+
+/// Registers "dem" (DemPlugModel; the source's params_file is DemParams JSON; packings cached
+/// in default_packing_cache_dir()) and "surrogate" (data_dir/surrogate_72.json).
+void register_plug_models(plant::PlugModelRegistry& registry);
 
 /// Fit report of fit_surrogate().
 struct SurrogateFit {

@@ -1,4 +1,4 @@
-#include "cycle_run.hpp"
+#include "rig/cycle_test.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -13,16 +13,9 @@
 #include "plant/seedlings.hpp"
 #include "sequences/recipe.hpp"
 
-namespace rowfeed::tools {
+namespace rowfeed::rig {
 
 namespace {
-
-// Optional file config/plant_models.json: {"analytic_plug": {...}, "seedlings": {...}, "drop": {...}}.
-nlohmann::json plant_models(const CommonOptions& common) {
-  const std::string path = config_file(common, "plant_models.json");
-  if (!std::filesystem::exists(path)) return nlohmann::json::object();
-  return hal::load_json_file(path);
-}
 
 const char* step_motion(const std::string& step) {
   static const std::map<std::string, const char*> what = {
@@ -41,30 +34,6 @@ const char* step_motion(const std::string& step) {
 }
 
 }  // namespace
-
-std::unique_ptr<plant::PlugModel> make_plug_model(const CommonOptions& common, const std::string& name,
-                                                  const std::string& dem_params_file) {
-  if (!dem_params_file.empty() && name != "dem")
-    throw hal::ConfigError("--dem-params: only for --plug dem, not --plug " + name);
-  const auto models = plant_models(common);
-  if (name == "analytic") {
-    plant::AnalyticPlugParams p;
-    if (models.contains("analytic_plug"))
-      p = plant::AnalyticPlugParams::from_json(models["analytic_plug"],
-                                               config_file(common, "plant_models.json") + ": analytic_plug");
-    return std::make_unique<plant::AnalyticPlugModel>(p);
-  }
-  if (name == "dem") {
-    plant::dem::DemModelOptions o;
-    o.cache_dir = plant::dem::default_packing_cache_dir();  // settled once, reused by later runs
-    if (!dem_params_file.empty()) o.params = plant::dem::dem_params_from_json(hal::load_json_file(dem_params_file));
-    return std::make_unique<plant::dem::DemPlugModel>(o);
-  }
-  if (name == "surrogate")
-    return std::make_unique<plant::dem::SurrogatePlugModel>(plant::dem::SurrogatePlugModel::load(
-        (std::filesystem::path(common.config_dir) / ".." / "data" / "surrogate_72.json").string()));
-  throw hal::ConfigError("--plug: unknown plug model '" + name + "' (analytic, dem, surrogate)");
-}
 
 std::string bottleneck(const std::vector<sequences::CycleRecord>& cycles, double cycle_s) {
   if (cycles.empty()) return {};
@@ -107,34 +76,20 @@ std::string bottleneck(const std::vector<sequences::CycleRecord>& cycles, double
   return buf;
 }
 
-RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& opt,
-                          double rate_per_min, const Progress& progress) {
-  SimRig rig(common, SimRig::Options{opt.tray_cells, opt.trays, opt.seed, opt.faults});
-  sequences::Recipe recipe = opt.recipe_file.empty()
-                                 ? sequences::Recipe::for_tray(common.config_dir, opt.tray_cells)
-                                 : sequences::Recipe::load(opt.recipe_file);
+RateResult run_cycle_test(const ConfigFolder& config, const CycleTestOptions& opt, double rate_per_min,
+                          const Progress& progress) {
+  sequences::Recipe recipe = opt.recipe_file.empty() ? sequences::Recipe::for_tray(config.dir, opt.tray_cells)
+                                                     : sequences::Recipe::load(opt.recipe_file);
   if (recipe.tray_cells != opt.tray_cells)
     throw hal::ConfigError("recipe '" + recipe.name + "' is for " + std::to_string(recipe.tray_cells) +
                            "-cell trays, not " + std::to_string(opt.tray_cells));
   if (opt.adjust_recipe) opt.adjust_recipe(recipe);
   recipe.rate_per_min = rate_per_min;
 
-  const auto models = plant_models(common);
-  const std::string models_path = config_file(common, "plant_models.json");
-  plant::SeedlingPopulation population;
-  if (models.contains("seedlings"))
-    population = plant::SeedlingPopulation::from_json(models["seedlings"], models_path + ": seedlings");
-  plant::DropParams drop;
-  if (models.contains("drop")) drop = plant::DropParams::from_json(models["drop"], models_path + ": drop");
-  auto plug = make_plug_model(common, opt.plug, opt.dem_params_file);
-  std::unique_ptr<RecordingPlugModel> recorder;
-  if (opt.on_pick) recorder = std::make_unique<RecordingPlugModel>(*plug, opt.on_pick);
-  plant::SeedlingHandling handling(recorder ? static_cast<plant::PlugModel&>(*recorder) : *plug,
-                                   population, opt.seed, drop);
-  rig.backend->set_substep_observer([&handling](plant::Machine& m, double dt) { handling.observe(m, dt); });
-
-  sequences::FeederProgram program(recipe, *rig.image, *rig.io, rig.alarms, opt.trays);
-  firmware::CyclicTask task(firmware::TaskConfig{}, rig.clock, *rig.io, program, rig.alarms, rig.meter);
+  Rig rig(config, WorldChoice{opt.tray_cells, opt.trays, opt.seed, opt.faults, opt.plug, opt.dem_params_file,
+                              opt.on_pick});
+  sequences::FeederProgram program(recipe, rig.image(), rig.io(), rig.alarms(), opt.trays);
+  firmware::CyclicTask task = rig.make_task(program);
   program.start();
 
   const int rows_total = recipe.rows * opt.trays;
@@ -147,14 +102,14 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
           reported = program.counters().rows;
           progress(reported, rows_total);
         }
-        return program.finished() || rig.alarms.any_active();
+        return program.finished() || rig.alarms().any_active();
       },
       hal::from_seconds(max_s));
 
   RateResult r;
   r.rate_per_min = rate_per_min;
   r.cycle_s = recipe.cycle_period_s();
-  const plant::Score s = handling.score();
+  const plant::Score s = rig.world()->score();
   r.cells = s.cells;
   r.seedlings = s.seedlings;
   r.pick_failures = s.not_picked;
@@ -164,7 +119,7 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
   r.rows = program.counters().rows;
   r.late_cycles = program.counters().late_cycles;
   r.cycles = program.cycles();
-  r.cells_detail = handling.cells();
+  r.cells_detail = rig.world()->handling().cells();
   if (r.cycles.size() >= 2) {
     const double span = hal::to_seconds(r.cycles.back().start - r.cycles.front().start);
     r.achieved_rate_per_min = span > 0 ? 60.0 * static_cast<double>(r.cycles.size() - 1) / span : 0.0;
@@ -186,9 +141,9 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
   }
   r.sim_s = hal::to_seconds(task.now());
   r.scans = task.stats().scans;
-  r.substeps = rig.backend->substeps();
-  if (auto a = rig.alarms.first_active()) {
-    const auto& st = rig.backend->state();
+  r.substeps = rig.sim()->substeps();
+  if (auto a = rig.alarms().first_active()) {
+    const auto& st = rig.sim()->state();
     char lost[200];
     std::snprintf(lost, sizeof lost, " [lost steps h %lld v %lld s %lld; positions h %.2f v %.2f s %.2f mm]",
                   static_cast<long long>(st.horizontal.lost_steps), static_cast<long long>(st.vertical.lost_steps),
@@ -207,19 +162,19 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
   return r;
 }
 
-plant::dem::SurrogateFitSpec machine_fit_spec(const CommonOptions& common, double rate_per_min) {
-  auto run = [common, rate_per_min](double depth_mm, double clamp_mm) {
+plant::dem::SurrogateFitSpec machine_fit_spec(const ConfigFolder& config, double rate_per_min) {
+  auto run = [config, rate_per_min](double depth_mm, double clamp_mm) {
     CycleTestOptions t;
     t.trays = 1;
     std::optional<plant::PickConditions> first;
-    t.on_pick = [&first](const PickRecord& r) {
+    t.on_pick = [&first](const plant::PickRecord& r) {
       if (!first && r.seedling.present) first = r.conditions;
     };
     t.adjust_recipe = [depth_mm, clamp_mm](sequences::Recipe& r) {
       r.insertion_depth_mm = depth_mm;
       r.clamp_start_mm = clamp_mm;
     };
-    const RateResult res = run_cycle_test(common, t, rate_per_min);
+    const RateResult res = run_cycle_test(config, t, rate_per_min);
     if (res.alarm || !first)
       throw hal::ConfigError("machine paths: the recipe with insertion depth " + std::to_string(depth_mm) +
                              " mm and clamp start " + std::to_string(clamp_mm) + " mm did not pick (" +
@@ -256,4 +211,4 @@ plant::dem::SurrogateFitSpec machine_fit_spec(const CommonOptions& common, doubl
   return spec;
 }
 
-}  // namespace rowfeed::tools
+}  // namespace rowfeed::rig

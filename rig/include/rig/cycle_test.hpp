@@ -8,24 +8,25 @@
 #include <string>
 #include <vector>
 
-#include "app.hpp"
-#include "pick_record.hpp"
 #include "plant/dem/dem_plug_model.hpp"
+#include "plant/pick_observer.hpp"
 #include "plant/plug_model.hpp"
 #include "plant/seedling_handling.hpp"
+#include "rig/rig.hpp"
 #include "sequences/feeder.hpp"
+#include "sequences/recipe.hpp"
 
-namespace rowfeed::tools {
+namespace rowfeed::rig {
 
 struct CycleTestOptions {
   int tray_cells = 72;
   int trays = 2;
   std::uint64_t seed = 1;
-  std::string plug = "analytic";  ///< analytic | dem | surrogate
+  std::string plug = "analytic";  ///< a plug_models() name: analytic | dem | surrogate
   std::vector<std::string> faults;
   std::string recipe_file;        ///< empty: config/recipes/tray<N>.json
   std::string dem_params_file;    ///< --plug dem: DemParams JSON (empty: the defaults)
-  PickObserver on_pick;           ///< called for every decided cell (cycletest --picks)
+  plant::PickObserver on_pick;    ///< called for every decided cell (cycletest --picks)
   /// Applied to the recipe after it is loaded (a fit varies insertion depth and clamp start).
   std::function<void(sequences::Recipe&)> adjust_recipe;
 };
@@ -43,15 +44,10 @@ struct RateResult {
   std::vector<sequences::CycleRecord> cycles;
 };
 
-/// The plug model by name; throws hal::ConfigError on an unknown one. dem_params_file: the
-/// DEM's parameters (JSON keys of DemParams) for "dem"; empty = defaults.
-std::unique_ptr<plant::PlugModel> make_plug_model(const CommonOptions& common, const std::string& name,
-                                                  const std::string& dem_params_file = {});
-
 using Progress = std::function<void(int rows_done, int rows_total)>;
 
-RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& opt,
-                          double rate_per_min, const Progress& progress = {});
+RateResult run_cycle_test(const ConfigFolder& config, const CycleTestOptions& opt, double rate_per_min,
+                          const Progress& progress = {});
 
 /// The step that took longest on average, named with its axis, e.g. "RETURN (horizontal
 /// travel + spreading), 0.81 s of 2.50 s".
@@ -64,6 +60,6 @@ std::string bottleneck(const std::vector<sequences::CycleRecord>& cycles, double
 /// the rod's 50 mm stroke allows. The insertion speed follows from the push rod and the
 /// stroke: one node, the speed at depth 34 / clamp start -4. Throws hal::ConfigError if a
 /// recipe does not pick.
-plant::dem::SurrogateFitSpec machine_fit_spec(const CommonOptions& common, double rate_per_min);
+plant::dem::SurrogateFitSpec machine_fit_spec(const ConfigFolder& config, double rate_per_min);
 
-}  // namespace rowfeed::tools
+}  // namespace rowfeed::rig

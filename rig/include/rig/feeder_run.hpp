@@ -1,21 +1,18 @@
 #pragma once
-/// \file A feeder run the tools drive scan by scan: the FeederProgram on a SimRig with the
-/// plant's seedling scoring, composed as cycle_run.cpp does, but not started and not run.
+/// \file A feeder run the tools drive scan by scan (the stepper, traces, pictures): the
+/// FeederProgram on a Rig, composed as the cycle test composes it, but not started and not run.
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "app.hpp"
 #include "hal/sim/backdoor.hpp"
-#include "plant/plug_model.hpp"
-#include "plant/seedling_handling.hpp"
-#include "plant/seedlings.hpp"
+#include "rig/rig.hpp"
 #include "sequences/feeder.hpp"
 #include "sequences/recipe.hpp"
 
-namespace rowfeed::tools {
+namespace rowfeed::rig {
 
 /// One scan's program with a hook: `before` runs after the inputs were read and before the
 /// feeder's logic (where a one-scan write of an input takes effect).
@@ -34,28 +31,22 @@ class HookedProgram final : public firmware::Program {
   sequences::FeederProgram& inner_;
 };
 
-struct FeederSimOptions {
-  int tray_cells = 72;
-  int trays = 1;
-  std::uint64_t seed = 1;
+struct FeederRunOptions {
+  WorldChoice world;
+  BackendChoice backend;
   double rate_per_min = 0;  ///< 0: the recipe's
-  std::vector<std::string> faults;
-  std::string plug = "analytic";  ///< make_plug_model() name
-  std::string recipe_file;        ///< empty: config/recipes/tray<N>.json
+  std::string recipe_file;  ///< empty: config/recipes/tray<N>.json
 };
 
 /// Members in build order; each refers to earlier ones.
-struct FeederSim {
-  FeederSim(const CommonOptions& common, const FeederSimOptions& opt);
-  SimRig rig;
+struct FeederRun {
+  FeederRun(const ConfigFolder& config, const FeederRunOptions& opt);
+  Rig rig;
   sequences::Recipe recipe;
-  plant::SeedlingPopulation population;
-  std::unique_ptr<plant::PlugModel> plug;
-  std::unique_ptr<plant::SeedlingHandling> handling;
   std::unique_ptr<sequences::FeederProgram> program;
   std::unique_ptr<HookedProgram> hooked;
   std::unique_ptr<firmware::CyclicTask> task;
-  hal::sim::SimBackdoor backdoor;
+  std::unique_ptr<hal::sim::SimBackdoor> backdoor;  ///< the sim backend's; nullptr with another
   int trays = 1;
   /// Called after every scan (traces).
   std::function<void()> after_scan;
@@ -66,4 +57,4 @@ struct FeederSim {
   }
 };
 
-}  // namespace rowfeed::tools
+}  // namespace rowfeed::rig

@@ -1,0 +1,68 @@
+#include "plant/world.hpp"
+
+#include <algorithm>
+
+#include <nlohmann/json.hpp>
+
+#include "plant/analytic_plug.hpp"
+#include "plant/plug_registry.hpp"
+#include "json_util.hpp"
+
+namespace rowfeed::plant {
+
+SeedlingModels SeedlingModels::from_json(const nlohmann::json& models, const std::string& origin) {
+  SeedlingModels m;
+  detail::check_keys(models, origin, {"analytic_plug", "seedlings", "drop"});
+  if (auto* s = detail::sub(models, origin, "seedlings"))
+    m.population = SeedlingPopulation::from_json(*s, origin + ": seedlings");
+  if (auto* d = detail::sub(models, origin, "drop")) m.drop = DropParams::from_json(*d, origin + ": drop");
+  return m;
+}
+
+World::World(MachineParams machine, SeedlingModels models, std::unique_ptr<PlugModel> plug,
+             const WorldOptions& options)
+    : options_(options),
+      plug_(std::move(plug)),
+      machine_(std::move(machine), options.tray_cells, options.trays, options.seed),
+      handling_(*plug_, models.population, options.seed, models.drop) {
+  for (const auto& f : options_.faults) machine_.inject(f);
+}
+
+void PlugModelRegistry::add(std::string name, std::string summary, bool takes_params, Factory make) {
+  entries_.push_back({std::move(name), std::move(summary), takes_params, std::move(make)});
+}
+
+std::unique_ptr<PlugModel> PlugModelRegistry::make(std::string_view name, const PlugModelSource& source) const {
+  auto it = std::find_if(entries_.begin(), entries_.end(), [&](const Entry& e) { return e.name == name; });
+  if (it == entries_.end()) {
+    std::string known;
+    for (const auto& e : entries_) known += (known.empty() ? "" : ", ") + e.name;
+    throw hal::ConfigError("unknown plug model '" + std::string(name) + "' (" + known + ")");
+  }
+  if (!source.params_file.empty() && !it->takes_params)
+    throw hal::ConfigError("plug model " + it->name + " takes no parameter file (" + source.params_file + ")");
+  return it->make(source);
+}
+
+std::vector<std::string> PlugModelRegistry::names() const {
+  std::vector<std::string> out;
+  for (const auto& e : entries_) out.push_back(e.name);
+  return out;
+}
+
+std::string PlugModelRegistry::summary() const {
+  std::string out;
+  for (const auto& e : entries_) out += (out.empty() ? "" : ", ") + e.name + " (" + e.summary + ")";
+  return out;
+}
+
+void register_analytic_plug_model(PlugModelRegistry& registry) {
+  registry.add("analytic", "TIAN et al. 2023 eqs. 9-13, fast", false, [](const PlugModelSource& s) {
+    AnalyticPlugParams p;
+    if (auto* j = detail::sub(s.models, s.models_origin, "analytic_plug"))
+      p = AnalyticPlugParams::from_json(*j, s.models_origin + ": analytic_plug");
+    return std::make_unique<AnalyticPlugModel>(p);
+  });
+}
+
+}  // namespace rowfeed::plant

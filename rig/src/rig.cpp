@@ -1,0 +1,129 @@
+#include "rig/rig.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <stdexcept>
+#include <thread>
+
+#include "hal/config_error.hpp"
+#include "hal/modbus_tcp/modbus_backend.hpp"
+#include "plant/dem/dem_plug_model.hpp"
+#include "plant/fault.hpp"
+
+namespace rowfeed::rig {
+
+namespace {
+
+nlohmann::json optional_file(const std::string& path) {
+  return std::filesystem::exists(path) ? hal::load_json_file(path) : nlohmann::json::object();
+}
+
+// plc.json: {"scan_period_ms": 1, "watchdog_ms": 150}; absent keys keep TaskConfig's defaults.
+firmware::TaskConfig task_config(const nlohmann::json& j, const std::string& origin) {
+  firmware::TaskConfig t;
+  if (!j.is_object()) throw hal::ConfigError(origin + ": expected an object");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& key = it.key();
+    if (!key.empty() && key[0] == '_') continue;
+    if (key != "scan_period_ms" && key != "watchdog_ms")
+      throw hal::ConfigError(origin + ": " + key + ": unknown key (expected scan_period_ms, watchdog_ms)");
+    // 0.1 ms .. 1 s: the scan periods a PLC task is configured to; the plant's sub-step is 0.1 ms.
+    if (!it->is_number() || !std::isfinite(it->get<double>()) || it->get<double>() < 0.1 ||
+        it->get<double>() > 1000.0)
+      throw hal::ConfigError(origin + ": " + key + ": expected a number of ms in [0.1, 1000], got " + it->dump());
+    const auto d = hal::from_seconds(it->get<double>() * 1e-3);
+    (key == "scan_period_ms" ? t.period : t.watchdog) = d;
+  }
+  return t;
+}
+
+}  // namespace
+
+ConfigFolder ConfigFolder::load(const std::string& dir) {
+  ConfigFolder c;
+  c.dir = dir;
+  c.symbols = hal::SymbolTable::load(c.file("symbols.json"));
+  c.sim_map = hal::load_json_file(c.file("sim.json"));
+  const std::string machine = c.file("machine.json");
+  c.machine = plant::Machine::params_from_json(hal::load_json_file(machine), machine);
+  const std::string models = c.file("plant_models.json");
+  c.plug_source.models = optional_file(models);
+  c.plug_source.models_origin = models;
+  c.plug_source.data_dir = (std::filesystem::path(dir) / ".." / "data").string();
+  c.seedlings = plant::SeedlingModels::from_json(c.plug_source.models, models);
+  const std::string plc = c.file("plc.json");
+  c.task = task_config(optional_file(plc), plc);
+  return c;
+}
+
+std::string ConfigFolder::file(const std::string& name) const { return (std::filesystem::path(dir) / name).string(); }
+
+const plant::PlugModelRegistry& plug_models() {
+  static const plant::PlugModelRegistry registry = [] {
+    plant::PlugModelRegistry r;
+    plant::register_analytic_plug_model(r);
+    plant::dem::register_plug_models(r);
+    return r;
+  }();
+  return registry;
+}
+
+std::unique_ptr<plant::World> make_world(const ConfigFolder& config, const WorldChoice& choice,
+                                         std::unique_ptr<plant::PlugModel> plug) {
+  if (!plug) {
+    plant::PlugModelSource source = config.plug_source;
+    source.params_file = choice.plug_params_file;
+    plug = plug_models().make(choice.plug, source);
+  }
+  if (choice.on_pick) plug = std::make_unique<plant::ObservedPlugModel>(std::move(plug), choice.on_pick);
+  plant::WorldOptions w{choice.tray_cells, choice.trays, choice.seed, {}};
+  for (const auto& f : choice.faults) w.faults.push_back(plant::FaultSpec::parse(f));
+  return std::make_unique<plant::World>(config.machine, config.seedlings, std::move(plug), w);
+}
+
+Rig::Rig(const ConfigFolder& config, const WorldChoice& world, const BackendChoice& backend,
+         std::unique_ptr<plant::PlugModel> plug)
+    : config_(config) {
+  if (backend.hal == "sim") {
+    world_ = make_world(config, world, std::move(plug));
+    sim_ = std::make_unique<hal::sim::SimBackend>(config.symbols, config.sim_map, *world_,
+                                                  std::chrono::microseconds{100}, config.file("sim.json"));
+    if (auto s = sim_->init(); !s.ok()) throw hal::ConfigError("sim backend: " + s.message);
+    if (auto s = sim_->activate(); !s.ok()) throw hal::ConfigError("sim backend: " + s.message);
+    backend_ = sim_.get();
+  } else if (backend.hal == "modbus") {
+    if (!world.faults.empty())
+      throw hal::ConfigError("--fault: plant faults are injected on the plant-server, not over Modbus");
+    const std::string map_path = backend.io_map.empty() ? config.file("io_map.json") : backend.io_map;
+    modbus_ = std::make_unique<hal::modbus_tcp::ModbusBackend>(
+        config.symbols, hal::modbus_tcp::IoMap::load(map_path), hal::modbus_tcp::Endpoint::parse(backend.endpoint),
+        backend.lockstep, map_path);
+    if (auto s = modbus_->init(); s.error == hal::ErrorKind::config) throw hal::ConfigError(s.message);
+    // The server may still be starting: retry the first connection for a while.
+    const auto give_up =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(backend.connect_timeout_s);
+    hal::Status s = modbus_->activate();
+    while (!s.ok() && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      modbus_->deactivate();
+      s = modbus_->activate();
+    }
+    if (!s.ok()) throw std::runtime_error("modbus backend: " + s.message);
+    backend_ = modbus_.get();
+  } else {
+    throw hal::ConfigError("--hal: unknown backend '" + backend.hal + "' (sim, modbus)");
+  }
+  image_ = std::make_unique<firmware::ProcessImage>(config.symbols);
+  io_ = std::make_unique<firmware::IoBinding>(*backend_, *image_, feeder_axes());
+}
+
+Rig::~Rig() = default;
+
+firmware::CyclicTask Rig::make_task(firmware::Program& program) {
+  return firmware::CyclicTask(config_.task, *clock_, *io_, program, alarms_, *meter_);
+}
+
+std::vector<std::string> feeder_axes() { return {"horizontal", "vertical", "spread"}; }
+
+}  // namespace rowfeed::rig
