@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include "hal/axis_command.hpp"
 #include "hal/sim/sim_backend.hpp"
 
 namespace rowfeed::hal::sim {
@@ -61,53 +62,33 @@ struct SimBackend::AnalogOutputPoint final : AnalogOutput {
   double value() const override { return requested; }
 };
 
-struct SimBackend::Axis final : PulseAxis {
-  struct Command {
-    enum class Op { absolute, relative, velocity, stop, home, set_position, reset } op;
-    double a = 0.0, b = 0.0, c = 0.0, d = 0.0;
-  };
+// The firmware's calls are queued (AxisCommandQueue) and reach the pulse generator at the
+// next write(), stamped with the plant's time.
+struct SimBackend::Axis final : AxisCommandQueue {
   std::string name;
   std::string plant_axis;
   std::int64_t plant::MachineCommands::*steps = nullptr;
   PulseGenerator gen;
   bool plant::Sensors::*reference = nullptr;  // nullptr: no RPS wired
   std::vector<const InputPoint*> reference_holds;  // inputs on the same sensor
-  std::vector<Command> queue;
   AxisStatus latched;
 
   Axis(std::string n, AxisLimits lim) : name(std::move(n)), gen(lim) { queue.reserve(8); }
 
-  void push(Command c) { queue.push_back(c); }
-  void move_absolute(double target_mm, double speed_mm_s, double accel_mm_s2) override {
-    push({Command::Op::absolute, target_mm, speed_mm_s, accel_mm_s2});
-  }
-  void move_relative(double distance_mm, double speed_mm_s, double accel_mm_s2) override {
-    push({Command::Op::relative, distance_mm, speed_mm_s, accel_mm_s2});
-  }
-  void move_velocity(double speed_mm_s, double accel_mm_s2) override {
-    push({Command::Op::velocity, speed_mm_s, accel_mm_s2});
-  }
-  void stop(double decel_mm_s2) override { push({Command::Op::stop, decel_mm_s2}); }
-  void home(double speed_mm_s, double accel_mm_s2, double home_position_mm,
-            double max_travel_mm) override {
-    push({Command::Op::home, speed_mm_s, accel_mm_s2, home_position_mm, max_travel_mm});
-  }
-  void set_position(double position_mm) override {
-    push({Command::Op::set_position, position_mm});
-  }
-  void reset_error() override { push({Command::Op::reset}); }
   AxisStatus status() const override { return latched; }
 
   void apply(Duration t) {
-    for (const Command& c : queue) {
+    using Op = AxisCommand::Op;
+    for (const AxisCommand& c : queue) {
       switch (c.op) {
-        case Command::Op::absolute: gen.move_absolute(t, c.a, c.b, c.c); break;
-        case Command::Op::relative: gen.move_relative(t, c.a, c.b, c.c); break;
-        case Command::Op::velocity: gen.move_velocity(t, c.a, c.b); break;
-        case Command::Op::stop: gen.stop(t, c.a); break;
-        case Command::Op::home: gen.home(t, c.a, c.b, c.c, c.d); break;
-        case Command::Op::set_position: gen.set_position(t, c.a); break;
-        case Command::Op::reset: gen.reset_error(); break;
+        case Op::absolute: gen.move_absolute(t, c.target_mm, c.speed_mm_s, c.accel_mm_s2); break;
+        case Op::relative: gen.move_relative(t, c.distance_mm, c.speed_mm_s, c.accel_mm_s2); break;
+        case Op::velocity: gen.move_velocity(t, c.speed_mm_s, c.accel_mm_s2); break;
+        case Op::stop: gen.stop(t, c.accel_mm_s2); break;
+        case Op::home: gen.home(t, c.speed_mm_s, c.accel_mm_s2, c.home_position_mm, c.max_travel_mm); break;
+        case Op::set_position: gen.set_position(t, c.position_mm); break;
+        case Op::reset: gen.reset_error(); break;
+        case Op::none: break;
       }
     }
     queue.clear();
