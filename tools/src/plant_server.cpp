@@ -14,6 +14,7 @@
 
 #include <modbus/modbus.h>
 
+#include "hal/modbus_tcp/axis_block.hpp"
 #include "hal/sim/backdoor.hpp"
 #include "commands.hpp"
 #include "scoring.hpp"
@@ -105,23 +106,9 @@ struct PlantServer::Impl {
       if (r[0] == axis_ack[name]) continue;
       axis_ack[name] = r[0];
       hal::PulseAxis& ax = *sim.pulse_axis(name);
-      const int n = registers_of(b.format);
       const int count = std::min<int>(r[1], kMaxAxisCommands);
-      for (int k = 0; k < count; ++k) {
-        const std::uint16_t* slot = r + 2 + k * (1 + 4 * n);
-        double p[4];
-        for (int i = 0; i < 4; ++i) p[i] = decode(slot + 1 + i * n, b.format, little);
-        switch (static_cast<AxisOp>(slot[0])) {
-          case AxisOp::absolute: ax.move_absolute(p[0], p[1], p[2]); break;
-          case AxisOp::relative: ax.move_relative(p[0], p[1], p[2]); break;
-          case AxisOp::velocity: ax.move_velocity(p[0], p[1]); break;
-          case AxisOp::stop: ax.stop(p[0]); break;
-          case AxisOp::home: ax.home(p[0], p[1], p[2], p[3]); break;
-          case AxisOp::set_position: ax.set_position(p[0]); break;
-          case AxisOp::reset: ax.reset_error(); break;
-          case AxisOp::none: break;
-        }
-      }
+      for (int k = 0; k < count; ++k)
+        decode_command(r + command_slot_offset(b.format, k), b.format, little).apply_to(ax);
     }
     for (std::size_t i = 0; i < din_names.size(); ++i) {
       const int at = map.digital_inputs.find(din_names[i])->second.address;

@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "hal/config_error.hpp"
+#include "hal/modbus_tcp/axis_block.hpp"
 
 namespace rowfeed::hal::modbus_tcp {
 
@@ -45,20 +46,14 @@ struct OutAnalog final : AnalogOutput {
   double value() const override { return v; }
 };
 
-struct Command {
-  AxisOp op = AxisOp::none;
-  double a = 0, b = 0, c = 0, d = 0;
-};
-
 // The controller side of the handshake: a command set is written with sequence sent + 1
 // and stays in the block, unchanged, until the status block's sequence says it was executed;
 // only then may the next set (the next up to kMaxAxisCommands queued commands) go out. While
 // a set is unacknowledged the axis reports busy and not done: the status block still
 // describes the motion before it.
-struct RemoteAxis final : PulseAxis {
+struct RemoteAxis final : AxisCommandQueue {
   std::string name;
   AxisBlock block;
-  std::vector<Command> queue;
   AxisStatus latched;
   std::uint16_t acked = 0;   // sequence the controller last executed (status +1)
   std::uint16_t sent = 0;    // sequence of the set in the block
@@ -66,14 +61,6 @@ struct RemoteAxis final : PulseAxis {
   bool pending = false;      // the set in the block is not acknowledged yet
   std::chrono::steady_clock::time_point pending_since{};
   std::vector<std::uint16_t> regs;  // the command block as last written
-  void push(Command c) { queue.push_back(c); }
-  void move_absolute(double t, double v, double a) override { push({AxisOp::absolute, t, v, a}); }
-  void move_relative(double d, double v, double a) override { push({AxisOp::relative, d, v, a}); }
-  void move_velocity(double v, double a) override { push({AxisOp::velocity, v, a}); }
-  void stop(double d) override { push({AxisOp::stop, d}); }
-  void home(double v, double a, double hp, double mt) override { push({AxisOp::home, v, a, hp, mt}); }
-  void set_position(double p) override { push({AxisOp::set_position, p}); }
-  void reset_error() override { push({AxisOp::reset}); }
   AxisStatus status() const override {
     AxisStatus s = latched;
     if (pending) {
@@ -379,27 +366,19 @@ bool ModbusBackend::write_outputs(bool safe, bool preempt) {
     // Not active: only stop, reset and set_position go out; motion is dropped.
     if (safe)
       a->queue.erase(std::remove_if(a->queue.begin(), a->queue.end(),
-                                    [](const Command& c) {
-                                      return c.op != AxisOp::stop && c.op != AxisOp::reset &&
-                                             c.op != AxisOp::set_position;
-                                    }),
+                                    [](const AxisCommand& c) { return c.is_motion(); }),
                      a->queue.end());
     if (!a->synced) continue;  // the controller's sequence is not known yet on this link
     stats_.max_axis_queue = std::max<std::uint64_t>(stats_.max_axis_queue, a->queue.size());
     if ((!a->pending || preempt) && !a->queue.empty()) {
-      const int n = registers_of(a->block.format);
       const int count = std::min<int>(kMaxAxisCommands, static_cast<int>(a->queue.size()));
       std::fill(a->regs.begin(), a->regs.end(), std::uint16_t{0});
       a->sent = static_cast<std::uint16_t>(a->sent + 1);
       a->regs[0] = a->sent;
       a->regs[1] = static_cast<std::uint16_t>(count);
-      for (int k = 0; k < count; ++k) {
-        const Command& c = a->queue[static_cast<std::size_t>(k)];
-        std::uint16_t* slot = a->regs.data() + 2 + k * (1 + 4 * n);
-        slot[0] = static_cast<std::uint16_t>(c.op);
-        const double p[4] = {c.a, c.b, c.c, c.d};
-        for (int i = 0; i < 4; ++i) encode(p[i], a->block.format, little, slot + 1 + i * n);
-      }
+      for (int k = 0; k < count; ++k)
+        encode_command(a->queue[static_cast<std::size_t>(k)], a->block.format, little,
+                       a->regs.data() + command_slot_offset(a->block.format, k));
       a->queue.erase(a->queue.begin(), a->queue.begin() + count);
       a->pending = true;
       a->pending_since = Clock::now();
@@ -477,7 +456,7 @@ Status ModbusBackend::deactivate() {
   if (status_.error == ErrorKind::config) return status_;
   for (auto& a : impl_->axes) {
     a->queue.clear();
-    a->queue.push_back({AxisOp::stop, 0.0});
+    a->queue.push_back(AxisCommand::stop(0.0));
   }
   if (impl_->ctx) {
     const bool lock = lockstep_;

@@ -22,7 +22,7 @@
 ///   +0 sequence (u16, the client increments it for each new set of commands)
 ///   +1 count of commands in the set (0..kMaxAxisCommands)
 ///   then per command: op (u16, AxisOp) and 4 parameters (the PulseAxis call's arguments in
-///   order, mm / mm/s / mm/s^2), each one `format` value.
+///   order, mm / mm/s / mm/s^2), each one `format` value (axis_block.hpp encodes them).
 /// Axis status block: +0 status word (bit 0 busy, 1 done, 2 error, 3 homed, bits 8..15 the
 ///   AxisError code), +1 sequence last executed, then commanded position (mm) and commanded
 ///   speed (mm/s), each one `format` value.
@@ -35,15 +35,15 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "hal/axis_command.hpp"
 #include "hal/symbol_table.hpp"
 
 namespace rowfeed::hal::modbus_tcp {
 
 enum class Table { coil, discrete_input, holding_register, input_register };
 enum class Format { int16, uint16, float32, float64 };
-enum class AxisOp : std::uint16_t {
-  none = 0, absolute = 1, relative = 2, velocity = 3, stop = 4, home = 5, set_position = 6, reset = 7
-};
+/// The command block's op codes: the shared axis command set (hal/axis_command.hpp).
+using AxisOp = hal::AxisCommand::Op;
 
 /// Commands in one axis command set (the block's room).
 inline constexpr int kMaxAxisCommands = 2;
