@@ -4,120 +4,27 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
-#include <sstream>
+
+#include "text_util.hpp"
 
 namespace rowfeed::tools {
+
+using namespace text;
 
 namespace {
 
 constexpr double kRunLimitS = 600.0;  // a bare `run` stops after this much simulated time
-
-std::string lower(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
-std::vector<std::string> split(const std::string& line) {
-  std::istringstream in(line);
-  std::vector<std::string> w;
-  for (std::string s; in >> s;) w.push_back(s);
-  return w;
-}
-
-std::string num(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
-
-std::string secs(hal::Duration d) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.3f s", hal::to_seconds(d));
-  return b;
-}
-
-std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : sep) + x;
-  return s;
-}
-
-size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j)
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
-/// Names starting with `word` (case-insensitive); an exact match alone.
-std::vector<std::string> prefixed(const std::vector<std::string>& names, const std::string& word) {
-  const std::string w = lower(word);
-  std::vector<std::string> out;
-  for (const auto& n : names) {
-    if (lower(n) == w) return {n};
-    if (lower(n).rfind(w, 0) == 0) out.push_back(n);
-  }
-  return out;
-}
-
-std::vector<std::string> nearest_of(const std::vector<std::string>& names, const std::string& word, size_t n = 3) {
-  std::vector<std::pair<size_t, std::string>> d;
-  for (const auto& x : names) d.emplace_back(edit_distance(lower(word), lower(x)), x);
-  std::stable_sort(d.begin(), d.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  std::vector<std::string> out;
-  for (size_t i = 0; i < d.size() && i < n; ++i) out.push_back(d[i].second);
-  return out;
-}
-
-/// One unique name for `word`, or "" with `err` set to one line.
-std::string resolve(const std::vector<std::string>& names, const std::string& word, const char* what,
-                    std::string& err) {
-  auto m = prefixed(names, word);
-  if (m.size() == 1) return m[0];
-  if (m.empty())
-    err = std::string("unknown ") + what + " '" + word + "'; nearest: " + join(nearest_of(names, word));
-  else
-    err = std::string("ambiguous ") + what + " '" + word + "': " + join(m);
-  return {};
-}
-
-bool parse_value(const std::string& s, double& v) {
-  const std::string l = lower(s);
-  if (l == "true" || l == "on") { v = 1; return true; }
-  if (l == "false" || l == "off") { v = 0; return true; }
-  try {
-    size_t used = 0;
-    v = std::stod(s, &used);
-    return used == s.size();
-  } catch (...) {
-    return false;
-  }
-}
-
-/// "1.5", "1.5s", "200ms" -> seconds.
-bool parse_time(const std::string& s, double& t) {
-  std::string n = s;
-  double scale = 1.0;
-  if (n.size() > 2 && n.substr(n.size() - 2) == "ms") { scale = 1e-3; n.resize(n.size() - 2); }
-  else if (n.size() > 1 && n.back() == 's') n.pop_back();
-  if (!parse_value(n, t) || !(t > 0)) return false;
-  t *= scale;
-  return true;
-}
 
 const std::vector<std::string> kModes = {"auto", "single", "step", "manual"};
 
 }  // namespace
 
 const std::vector<std::string>& StepperSession::command_names() {
-  static const std::vector<std::string> names = {
-      "scan", "next", "run", "break", "delete", "watch", "write", "force", "unforce", "why", "image",
-      "steps", "alarms", "ack", "mode", "jog", "start", "stop", "estop", "reset", "time", "help", "quit"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v;
+    for (const auto& c : commands()) v.emplace_back(c.name);
+    return v;
+  }();
   return names;
 }
 
@@ -216,9 +123,7 @@ StepperSession::Stop StepperSession::check_stops(int /*prev_step*/, const std::s
 }
 
 const hal::Symbol* StepperSession::resolve_signal(const std::string& word, std::string& err) const {
-  std::vector<std::string> names;
-  for (const auto& s : sim_.rig.symbols.symbols()) names.push_back(s.name);
-  auto m = prefixed(names, word);
+  auto m = prefixed(signal_names(), word);
   if (m.size() == 1) return sim_.rig.symbols.find(m[0]);
   if (m.empty())
     err = "unknown signal '" + word + "'; nearest: " + join(sim_.rig.symbols.nearest(word));
@@ -228,9 +133,7 @@ const hal::Symbol* StepperSession::resolve_signal(const std::string& word, std::
 }
 
 int StepperSession::resolve_step(const std::string& word, std::string& err) const {
-  std::vector<std::string> names;
-  for (const auto& s : sim_.program->chain().steps()) names.push_back(s.name);
-  const std::string n = resolve(names, word, "step", err);
+  const std::string n = resolve(step_names(), word, "step", err);
   return n.empty() ? -1 : sim_.program->chain().step_id(n);
 }
 
@@ -243,17 +146,11 @@ std::vector<std::string> StepperSession::complete(const std::string& line) const
   if (pos == 0) {
     pool = command_names();
   } else {
+    // Arguments complete for the command spelt out in full; anything else takes signals.
     const std::string cmd = lower(w[0]);
-    std::vector<std::string> signals, steps;
-    for (const auto& s : sim_.rig.symbols.symbols()) signals.push_back(s.name);
-    for (const auto& s : sim_.program->chain().steps()) steps.push_back(s.name);
-    if (cmd == "mode") pool = kModes;
-    else if (cmd == "jog") pool = feeder_axes();
-    else if (cmd == "run") pool = pos == 1 ? std::vector<std::string>{"to", "for"} : steps;
-    else if (cmd == "break") {
-      if (pos == 1) pool = {"step", "when"};
-      else pool = (lower(w[1]) == "step") ? steps : signals;
-    } else pool = signals;
+    const auto& table = commands();
+    const auto c = std::find_if(table.begin(), table.end(), [&](const Command& x) { return cmd == x.name; });
+    pool = c != table.end() && c->complete_arg ? c->complete_arg(*this, w, pos) : signal_names();
   }
   std::vector<std::string> out;
   for (const auto& n : pool)
@@ -302,150 +199,285 @@ std::string StepperSession::execute(const std::string& line) {
   return out + status_line(before, forced_before);
 }
 
-std::string StepperSession::dispatch(const std::vector<std::string>& w, std::string& out) {
+std::vector<std::string> StepperSession::signal_names() const {
+  std::vector<std::string> names;
+  for (const auto& s : sim_.rig.symbols.symbols()) names.push_back(s.name);
+  return names;
+}
+
+std::vector<std::string> StepperSession::step_names() const {
+  std::vector<std::string> names;
+  for (const auto& s : sim_.program->chain().steps()) names.push_back(s.name);
+  return names;
+}
+
+const std::vector<StepperSession::Command>& StepperSession::commands() {
+  using S = StepperSession;
+  static const std::vector<Command> table = {
+      {"scan", "[N]", "run N scans (default 1)", nullptr,
+       [](S& s, const Words& w, std::string& out) -> std::string {
+         double n = 1;
+         if (w.size() > 1 && (!parse_value(w[1], n) || n < 1)) return "scan: N must be a count >= 1";
+         for (long i = 0; i < static_cast<long>(n); ++i) s.scan_once();
+         out += "scanned " + std::to_string(static_cast<long>(n)) + "\n";
+         return {};
+       },
+       nullptr},
+      {"next", "", "step mode: fire the transition that is ready", nullptr,
+       [](S& s, const Words&, std::string& out) -> std::string {
+         auto& chain = s.sim_.program->chain();
+         if (!chain.single_step()) return "next: not in step mode (mode step first)";
+         if (!chain.transition_ready()) {
+           std::vector<std::string> f;
+           for (const auto& t : chain.why())
+             if (!t.value) f.push_back(t.term);
+           return "next: no transition ready in " + chain.active_name() + "; false: " + join(f);
+         }
+         const std::string label = s.ready_transition();
+         chain.next();
+         s.scan_once();
+         out += "fired: " + label + "\n";
+         return {};
+       },
+       nullptr},
+      {"run", "[N cycles|to STEP|for T]", "run until done, a break, a new alarm or a ready step", nullptr,
+       [](S& s, const Words& w, std::string& out) -> std::string {
+         s.cmd_run(w, out);
+         return {};
+       },
+       [](const S& s, const Words&, std::size_t pos) {
+         return pos == 1 ? std::vector<std::string>{"to", "for"} : s.step_names();
+       }},
+      {"break", "step NAME | break when SIGNAL==V (!=, >, <, >=, <=)", "", nullptr,
+       [](S& s, const Words& w, std::string& out) -> std::string {
+         s.cmd_break(w, out);
+         return {};
+       },
+       [](const S& s, const Words& w, std::size_t pos) {
+         if (pos == 1) return std::vector<std::string>{"step", "when"};
+         return lower(w[1]) == "step" ? s.step_names() : s.signal_names();
+       }},
+      {"delete", "[N]", "delete breakpoint N (all without N)", nullptr,
+       [](S& s, const Words& w, std::string& out) -> std::string {
+         if (w.size() == 1) {
+           out += "deleted " + std::to_string(s.breaks_.size()) + " breakpoints\n";
+           s.breaks_.clear();
+           return {};
+         }
+         double id = 0;
+         if (!parse_value(w[1], id)) return "delete: breakpoint number expected";
+         auto it = std::find_if(s.breaks_.begin(), s.breaks_.end(), [&](const Break& b) { return b.id == id; });
+         if (it == s.breaks_.end()) return "delete: no breakpoint " + w[1];
+         s.breaks_.erase(it);
+         out += "deleted break " + w[1] + "\n";
+         return {};
+       },
+       nullptr},
+      {"watch", "SIGNAL...", "show these after each command (watch alone: clear)", nullptr,
+       [](S& s, const Words& w, std::string& out) -> std::string {
+         if (w.size() == 1) {
+           s.watch_.clear();
+           out += "watch list cleared\n";
+         }
+         std::string err;
+         for (std::size_t i = 1; i < w.size(); ++i) {
+           const hal::Symbol* sym = s.resolve_signal(w[i], err);
+           if (!sym) return err;
+           if (std::find(s.watch_.begin(), s.watch_.end(), sym) == s.watch_.end()) s.watch_.push_back(sym);
+         }
+         return {};
+       },
+       nullptr},
+      {"write", "SIGNAL VALUE", "ONE scan's value: the program or the next input read may overwrite it", nullptr,
+       [](S& s, const Words& w, std::string& out) { return s.cmd_set(w, out, false); }, nullptr},
+      {"force", "SIGNAL VALUE", "HELD in the forcing table until unforce; marked F", nullptr,
+       [](S& s, const Words& w, std::string& out) { return s.cmd_set(w, out, true); }, nullptr},
+      {"unforce", "[SIGNAL...|all]", "release forces", nullptr,
+       [](S& s, const Words& w, std::string& out) -> std::string {
+         auto& image = *s.sim_.rig.image;
+         if (w.size() == 1 || lower(w[1]) == "all") {
+           out += "unforced " + std::to_string(image.forced().size()) + " signals\n";
+           image.unforce_all();
+         }
+         std::string err;
+         for (std::size_t i = 1; i < w.size() && lower(w[1]) != "all"; ++i) {
+           const hal::Symbol* sym = s.resolve_signal(w[i], err);
+           if (!sym) return err;
+           if (!image.is_forced(sym->address)) return "unforce: " + sym->name + " is not forced";
+           image.unforce(sym->address);
+           out += "unforced " + sym->name + "\n";
+         }
+         return {};
+       },
+       nullptr},
+      {"why", "", "the false terms holding each transition of the active step", nullptr,
+       [](S& s, const Words&, std::string& out) -> std::string {
+         s.cmd_why(out);
+         return {};
+       },
+       nullptr},
+      {"image", "", "process image (F = forced)", nullptr,
+       [](S& s, const Words&, std::string& out) -> std::string {
+         s.cmd_image(out);
+         return {};
+       },
+       nullptr},
+      {"steps", "", "active step", " | ",
+       [](S& s, const Words&, std::string& out) -> std::string {
+         s.cmd_steps(out);
+         return {};
+       },
+       nullptr},
+      {"alarms", "", "alarm list", " | ",
+       [](S& s, const Words&, std::string& out) -> std::string {
+         s.cmd_alarms(out);
+         return {};
+       },
+       nullptr},
+      {"ack", "", "acknowledge alarms", nullptr,
+       [](S& s, const Words&, std::string& out) -> std::string {
+         s.sim_.rig.alarms.acknowledge_all();
+         out += "alarms acknowledged; " + std::to_string(s.active_alarms().size()) + " still active\n";
+         return {};
+       },
+       nullptr},
+      {"mode", "auto|single|step|manual", "", nullptr,
+       [](S& s, const Words& w, std::string& out) -> std::string {
+         if (w.size() != 2) return "mode: auto|single|step|manual expected";
+         std::string err;
+         const std::string m = resolve(kModes, w[1], "mode", err);
+         if (m.empty()) return err;
+         auto& program = *s.sim_.program;
+         program.set_mode(m == "auto"     ? sequences::Mode::automatic
+                          : m == "single" ? sequences::Mode::single_cycle
+                          : m == "step"   ? sequences::Mode::step
+                                          : sequences::Mode::manual);
+         out += std::string("mode ") + sequences::to_string(program.mode()) + "\n";
+         return {};
+       },
+       [](const S&, const Words&, std::size_t) { return kModes; }},
+      {"jog", "AXIS +-MM (manual)", "", ", ",
+       [](S& s, const Words& w, std::string& out) -> std::string {
+         if (w.size() != 3) return "jog: AXIS +-MM expected";
+         std::string err;
+         const std::string axis = resolve(feeder_axes(), w[1], "axis", err);
+         if (axis.empty()) return err;
+         double mm = 0;
+         if (!parse_value(w[2], mm)) return "jog: '" + w[2] + "' is not a distance in mm";
+         const std::string refused = s.sim_.program->jog(axis, mm);
+         if (!refused.empty()) return refused;
+         s.scan_once();
+         out += "jog " + axis + " " + num(mm) + " mm: moving (scan or run for T to follow it)\n";
+         return {};
+       },
+       [](const S&, const Words&, std::size_t) { return feeder_axes(); }},
+      {"start", "", "", nullptr,
+       [](S& s, const Words&, std::string& out) -> std::string {
+         s.sim_.program->start();
+         s.scan_once();
+         out += "start: requested\n";
+         return {};
+       },
+       nullptr},
+      {"stop", "", "", " | ",
+       [](S& s, const Words&, std::string& out) -> std::string {
+         s.sim_.program->stop();
+         s.scan_once();
+         out += "stop: requested\n";
+         return {};
+       },
+       nullptr},
+      {"estop", "[release]", "", " | ",
+       [](S& s, const Words& w, std::string& out) -> std::string {
+         const bool release = w.size() > 1 && (lower(w[1]) == "release" || lower(w[1]) == "off");
+         s.sim_.backdoor.set_panel("estop_ok", release);
+         s.scan_once();
+         out += release ? "E-stop released (reset to clear the alarm)\n" : "E-stop pressed (estop release to let go)\n";
+         return {};
+       },
+       nullptr},
+      {"reset", "", "", " | ",
+       [](S& s, const Words&, std::string& out) -> std::string {
+         s.sim_.program->fault_reset();
+         if (s.sim_.task->faulted()) s.sim_.task->fault_reset();
+         s.scan_once();
+         out += "fault reset: " + std::to_string(s.active_alarms().size()) + " alarms active\n";
+         return {};
+       },
+       nullptr},
+      {"time", "", "", " | ",
+       [](S& s, const Words&, std::string& out) -> std::string {
+         out += "time " + secs(s.last_scan_time()) + ", " + std::to_string(s.sim_.task->stats().scans) +
+                " scans, " + std::to_string(s.sim_.program->counters().rows) + " rows\n";
+         return {};
+       },
+       nullptr},
+      {"help", "", "", " | ",
+       [](S&, const Words&, std::string& out) -> std::string {
+         out += help_text();
+         return {};
+       },
+       nullptr},
+      {"quit", "", "", " | ",
+       [](S& s, const Words&, std::string& out) -> std::string {
+         s.quit_ = true;
+         out += "bye\n";
+         return {};
+       },
+       nullptr},
+  };
+  return table;
+}
+
+// One line per group of commands: their synopses (joined as the table says), then from
+// column 25 (at least two spaces on) their help texts joined by ", ".
+std::string StepperSession::help_text() {
+  constexpr std::size_t kHelpColumn = 25;
+  std::string text, usage, help;
+  auto flush = [&] {
+    if (usage.empty()) return;
+    text += usage;
+    if (!help.empty()) text += std::string(std::max<std::size_t>(kHelpColumn - std::min(usage.size(), kHelpColumn), 2), ' ') + help;
+    text += "\n";
+    usage.clear();
+    help.clear();
+  };
+  for (const auto& c : commands()) {
+    if (!c.joins) flush();
+    usage += std::string(c.joins ? c.joins : "") + c.name + (*c.args ? std::string(" ") + c.args : "");
+    if (*c.help) help += (help.empty() ? "" : ", ") + std::string(c.help);
+  }
+  flush();
+  return text;
+}
+
+std::string StepperSession::cmd_set(const Words& w, std::string& out, bool force) {
+  const std::string cmd = force ? "force" : "write";
+  if (w.size() != 3) return cmd + ": SIGNAL VALUE expected";
+  std::string err;
+  const hal::Symbol* s = resolve_signal(w[1], err);
+  if (!s) return err;
+  double v = 0;
+  if (!parse_value(w[2], v)) return cmd + ": '" + w[2] + "' is not a value (0/1, true/false, a number)";
+  auto& image = *sim_.rig.image;
+  if (!force) {
+    pending_writes_.emplace_back(s, v);
+    image.set_value(*s, v);
+    out += "write " + s->name + "=" + num(v) +
+           ": once, for the next scan only (inputs are read again, the program may overwrite it; force holds it)\n";
+  } else {
+    image.force(s->address, v);
+    out += "force " + s->name + "=" + num(v) + ": held until unforce (marked F)\n";
+  }
+  return {};
+}
+
+std::string StepperSession::dispatch(const Words& w, std::string& out) {
   std::string err;
   const std::string cmd = resolve(command_names(), w[0], "command", err);
   if (cmd.empty()) return err;
-  auto& chain = sim_.program->chain();
-  auto& image = *sim_.rig.image;
-
-  if (cmd == "scan") {
-    double n = 1;
-    if (w.size() > 1 && (!parse_value(w[1], n) || n < 1)) return "scan: N must be a count >= 1";
-    for (long i = 0; i < static_cast<long>(n); ++i) scan_once();
-    out += "scanned " + std::to_string(static_cast<long>(n)) + "\n";
-  } else if (cmd == "next") {
-    if (!chain.single_step()) return "next: not in step mode (mode step first)";
-    if (!chain.transition_ready()) {
-      std::vector<std::string> f;
-      for (const auto& t : chain.why())
-        if (!t.value) f.push_back(t.term);
-      return "next: no transition ready in " + chain.active_name() + "; false: " + join(f);
-    }
-    const std::string label = ready_transition();
-    chain.next();
-    scan_once();
-    out += "fired: " + label + "\n";
-  } else if (cmd == "run") {
-    cmd_run(w, out);
-  } else if (cmd == "break") {
-    cmd_break(w, out);
-  } else if (cmd == "delete") {
-    if (w.size() == 1) {
-      out += "deleted " + std::to_string(breaks_.size()) + " breakpoints\n";
-      breaks_.clear();
-    } else {
-      double id = 0;
-      if (!parse_value(w[1], id)) return "delete: breakpoint number expected";
-      auto it = std::find_if(breaks_.begin(), breaks_.end(), [&](const Break& b) { return b.id == id; });
-      if (it == breaks_.end()) return "delete: no breakpoint " + w[1];
-      breaks_.erase(it);
-      out += "deleted break " + w[1] + "\n";
-    }
-  } else if (cmd == "watch") {
-    if (w.size() == 1) {
-      watch_.clear();
-      out += "watch list cleared\n";
-    }
-    for (size_t i = 1; i < w.size(); ++i) {
-      const hal::Symbol* s = resolve_signal(w[i], err);
-      if (!s) return err;
-      if (std::find(watch_.begin(), watch_.end(), s) == watch_.end()) watch_.push_back(s);
-    }
-  } else if (cmd == "write" || cmd == "force") {
-    if (w.size() != 3) return cmd + ": SIGNAL VALUE expected";
-    const hal::Symbol* s = resolve_signal(w[1], err);
-    if (!s) return err;
-    double v = 0;
-    if (!parse_value(w[2], v)) return cmd + ": '" + w[2] + "' is not a value (0/1, true/false, a number)";
-    if (cmd == "write") {
-      pending_writes_.emplace_back(s, v);
-      image.set_value(*s, v);
-      out += "write " + s->name + "=" + num(v) +
-             ": once, for the next scan only (inputs are read again, the program may overwrite it; force holds it)\n";
-    } else {
-      image.force(s->address, v);
-      out += "force " + s->name + "=" + num(v) + ": held until unforce (marked F)\n";
-    }
-  } else if (cmd == "unforce") {
-    if (w.size() == 1 || lower(w[1]) == "all") {
-      out += "unforced " + std::to_string(image.forced().size()) + " signals\n";
-      image.unforce_all();
-    }
-    for (size_t i = 1; i < w.size() && lower(w[1]) != "all"; ++i) {
-      const hal::Symbol* s = resolve_signal(w[i], err);
-      if (!s) return err;
-      if (!image.is_forced(s->address)) return "unforce: " + s->name + " is not forced";
-      image.unforce(s->address);
-      out += "unforced " + s->name + "\n";
-    }
-  } else if (cmd == "why") {
-    cmd_why(out);
-  } else if (cmd == "image") {
-    cmd_image(out);
-  } else if (cmd == "steps") {
-    cmd_steps(out);
-  } else if (cmd == "alarms") {
-    cmd_alarms(out);
-  } else if (cmd == "ack") {
-    sim_.rig.alarms.acknowledge_all();
-    out += "alarms acknowledged; " + std::to_string(active_alarms().size()) + " still active\n";
-  } else if (cmd == "mode") {
-    if (w.size() != 2) return "mode: auto|single|step|manual expected";
-    const std::string m = resolve(kModes, w[1], "mode", err);
-    if (m.empty()) return err;
-    sim_.program->set_mode(m == "auto" ? sequences::Mode::automatic
-                           : m == "single" ? sequences::Mode::single_cycle
-                           : m == "step"   ? sequences::Mode::step
-                                           : sequences::Mode::manual);
-    out += std::string("mode ") + sequences::to_string(sim_.program->mode()) + "\n";
-  } else if (cmd == "jog") {
-    if (w.size() != 3) return "jog: AXIS +-MM expected";
-    const std::string axis = resolve(feeder_axes(), w[1], "axis", err);
-    if (axis.empty()) return err;
-    double mm = 0;
-    if (!parse_value(w[2], mm)) return "jog: '" + w[2] + "' is not a distance in mm";
-    const std::string refused = sim_.program->jog(axis, mm);
-    if (!refused.empty()) return refused;
-    scan_once();
-    out += "jog " + axis + " " + num(mm) + " mm: moving (scan or run for T to follow it)\n";
-  } else if (cmd == "start" || cmd == "stop") {
-    cmd == "start" ? sim_.program->start() : sim_.program->stop();
-    scan_once();
-    out += cmd + ": requested\n";
-  } else if (cmd == "estop") {
-    const bool release = w.size() > 1 && (lower(w[1]) == "release" || lower(w[1]) == "off");
-    sim_.backdoor.set_panel("estop_ok", release);
-    scan_once();
-    out += release ? "E-stop released (reset to clear the alarm)\n" : "E-stop pressed (estop release to let go)\n";
-  } else if (cmd == "reset") {
-    sim_.program->fault_reset();
-    if (sim_.task->faulted()) sim_.task->fault_reset();
-    scan_once();
-    out += "fault reset: " + std::to_string(active_alarms().size()) + " alarms active\n";
-  } else if (cmd == "time") {
-    out += "time " + secs(last_scan_time()) + ", " + std::to_string(sim_.task->stats().scans) + " scans, " +
-           std::to_string(sim_.program->counters().rows) + " rows\n";
-  } else if (cmd == "help") {
-    out +=
-        "scan [N]                 run N scans (default 1)\n"
-        "next                     step mode: fire the transition that is ready\n"
-        "run [N cycles|to STEP|for T]  run until done, a break, a new alarm or a ready step\n"
-        "break step NAME | break when SIGNAL==V (!=, >, <, >=, <=)\n"
-        "delete [N]               delete breakpoint N (all without N)\n"
-        "watch SIGNAL...          show these after each command (watch alone: clear)\n"
-        "write SIGNAL VALUE       ONE scan's value: the program or the next input read may overwrite it\n"
-        "force SIGNAL VALUE       HELD in the forcing table until unforce; marked F\n"
-        "unforce [SIGNAL...|all]  release forces\n"
-        "why                      the false terms holding each transition of the active step\n"
-        "image | steps | alarms   process image (F = forced), active step, alarm list\n"
-        "ack                      acknowledge alarms\n"
-        "mode auto|single|step|manual, jog AXIS +-MM (manual)\n"
-        "start | stop | estop [release] | reset | time | help | quit\n";
-  } else if (cmd == "quit") {
-    quit_ = true;
-    out += "bye\n";
-  }
+  for (const auto& c : commands())
+    if (cmd == c.name) return c.run(*this, w, out);
   return {};
 }
 

@@ -33,6 +33,7 @@ class StepperSession {
   bool quit_requested() const { return quit_; }
   /// Candidates for the last word of `line` (commands, signals, steps, axes, modes).
   std::vector<std::string> complete(const std::string& line) const;
+  /// The commands in table order (help's order); a unique prefix names one.
   static const std::vector<std::string>& command_names();
 
   FeederSim& sim() { return sim_; }
@@ -50,7 +51,27 @@ class StepperSession {
   };
   enum class Stop { none, brk, alarm, waiting, finished };
 
-  std::string dispatch(const std::vector<std::string>& words, std::string& out);
+  using Words = std::vector<std::string>;
+  /// One command of the stepper: `help` and the completion are generated from the table.
+  struct Command {
+    const char* name;
+    const char* args;  ///< synopsis after the name, "" for none
+    const char* help;  ///< what it does, "" when the synopsis says it
+    /// nullptr: the command starts a help line; otherwise it shares the previous command's
+    /// line, its synopsis after this separator (their help texts joined by ", ").
+    const char* joins;
+    /// Runs it: appends its output to `out`; returns "" or the one error line (then nothing
+    /// else is printed, not even the status line).
+    std::string (*run)(StepperSession& s, const Words& w, std::string& out);
+    /// Candidates for argument `pos` (>= 1) of `w`; nullptr: the signal names.
+    std::vector<std::string> (*complete_arg)(const StepperSession& s, const Words& w, std::size_t pos);
+  };
+  static const std::vector<Command>& commands();
+  static std::string help_text();
+  std::vector<std::string> signal_names() const;
+  std::vector<std::string> step_names() const;
+
+  std::string dispatch(const Words& words, std::string& out);
   void scan_once();
   Stop check_stops(int prev_step, const std::set<std::string>& alarms_before, std::string& why);
   std::string status_line(const std::vector<double>& before, const std::vector<char>& forced_before) const;
@@ -63,6 +84,8 @@ class StepperSession {
 
   // Commands.
   void cmd_run(const std::vector<std::string>& w, std::string& out);
+  /// write (force false) or force SIGNAL VALUE.
+  std::string cmd_set(const Words& w, std::string& out, bool force);
   void cmd_break(const std::vector<std::string>& w, std::string& out);
   void cmd_why(std::string& out) const;
   void cmd_image(std::string& out) const;
