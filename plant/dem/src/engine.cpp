@@ -633,7 +633,105 @@ void Engine::build_neighbours() {
   z0_ = z;
 }
 
+// Walls and needles: a contact apart clears its spring at once; those in touch are batched
+// in (wall, particle) order and applied in that order.
+struct Engine::WallGather {
+  explicit WallGather(Engine& engine) : e(engine) {}
+  Engine& e;
+  WallBatch wb;  // filled before it is read
+  int lanes = 0;
+
+  // The batch through wall_kernel(), its results into the springs and sums in batch order.
+  void flush() {
+    if (lanes == 0) return;
+    wall_kernel(wb, lanes, e.dt_);
+    for (int l = 0; l < lanes; ++l) {
+      const auto i = static_cast<std::size_t>(wb.i[l]);
+      const std::size_t hk = wb.hk[l];
+      e.wall_shear_[3 * hk] = wb.shx[l];
+      e.wall_shear_[3 * hk + 1] = wb.shy[l];
+      e.wall_shear_[3 * hk + 2] = wb.shz[l];
+      e.fx[i] += wb.fx[l]; e.fy[i] += wb.fy[l]; e.fz[i] += wb.fz[l];
+      e.tx[i] += wb.tx[l]; e.ty[i] += wb.ty[l]; e.tz[i] += wb.tz[l];
+      Vec3& of = e.obj_force_[wb.obj[l]];
+      of = of - Vec3{wb.fx[l], wb.fy[l], wb.fz[l]};
+    }
+    lanes = 0;
+  }
+  // A contact apart has no spring (written only when it had one).
+  void clear_spring(std::size_t hk) {
+    double* h = &e.wall_shear_[3 * hk];
+    if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
+  }
+  // Particle i against wall object obj; n points from the wall into the particle.
+  void add(std::size_t i, std::size_t obj, Vec3 nv, double overlap, double r_eff, Vec3 wall_vel,
+           const PairLaw& law, double cohesion_area_m2) {
+    const std::size_t hk = obj * e.r.size() + i;
+    if (overlap <= 0.0) return clear_spring(hk);
+    const int l = lanes++;
+    wb.hk[l] = hk;
+    wb.obj[l] = obj;
+    wb.i[l] = static_cast<int>(i);
+    wb.nx[l] = nv.x; wb.ny[l] = nv.y; wb.nz[l] = nv.z;
+    wb.ov[l] = overlap;
+    wb.reff[l] = r_eff;
+    wb.area[l] = cohesion_area_m2;
+    wb.vx[l] = e.vx[i] - wall_vel.x; wb.vy[l] = e.vy[i] - wall_vel.y; wb.vz[l] = e.vz[i] - wall_vel.z;
+    wb.wx[l] = e.wx[i]; wb.wy[l] = e.wy[i]; wb.wz[l] = e.wz[i];
+    wb.r[l] = e.r[i];
+    wb.m[l] = e.m[i];
+    wb.inv_i[l] = e.inv_i[i];
+    wb.shx[l] = e.wall_shear_[3 * hk];
+    wb.shy[l] = e.wall_shear_[3 * hk + 1];
+    wb.shz[l] = e.wall_shear_[3 * hk + 2];
+    wb.es[l] = law.e_star_pa;
+    wb.gs[l] = law.g_star_pa;
+    wb.beta[l] = law.beta;
+    wb.friction[l] = law.friction;
+    wb.rolling[l] = law.rolling_friction;
+    wb.coh[l] = law.cohesion_j_m3;
+    wb.pull_off[l] = law.pull_off_n;
+    if (lanes == WallBatch::kLanes) flush();
+  }
+};
+
 void Engine::compute_forces() {
+  // Each part adds to the force and torque sums in a fixed order: gravity, the contacts in
+  // neighbour-list order, the bonds in bond order, the walls then the needles in (object,
+  // particle) order.
+  clear_forces();
+  pair_forces();
+  bond_forces();
+  obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
+  WallGather walls(*this);
+  plane_forces(walls);
+  capsule_forces(walls);
+  walls.flush();
+}
+
+// Gravity, and no torque.
+void Engine::clear_forces() {
+  const std::size_t n = r.size();
+  double* __restrict pfx = fx.data();
+  double* __restrict pfy = fy.data();
+  double* __restrict pfz = fz.data();
+  double* __restrict ptx = tx.data();
+  double* __restrict pty = ty.data();
+  double* __restrict ptz = tz.data();
+  const double* __restrict w = weight_.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    pfx[i] = 0.0;
+    pfy[i] = 0.0;
+    pfz[i] = -w[i];
+    ptx[i] = pty[i] = ptz[i] = 0.0;
+  }
+}
+
+// Particle-particle contacts: the list is walked once, clearing the pairs apart and
+// gathering the touching ones into a batch; the batch's forces are computed lane by lane in
+// a loop the compiler vectorises, then summed into the particles in list order, so the sums
+// (and every bit of the result) are those of a pair-by-pair loop.
+void Engine::pair_forces() {
   const std::size_t n = r.size();
   // Local views: the stores into the force sums cannot alias the state, so the compiler keeps
   // the data pointers and i's values in registers instead of reloading them every pair.
@@ -654,19 +752,6 @@ void Engine::compute_forces() {
   double* __restrict ptx = tx.data();
   double* __restrict pty = ty.data();
   double* __restrict ptz = tz.data();
-  {
-    const double* __restrict w = weight_.data();
-    for (std::size_t i = 0; i < n; ++i) {
-      pfx[i] = 0.0;
-      pfy[i] = 0.0;
-      pfz[i] = -w[i];
-      ptx[i] = pty[i] = ptz[i] = 0.0;
-    }
-  }
-  // Particle-particle contacts: the list is walked once, clearing the pairs apart and
-  // gathering the touching ones into a batch; the batch's forces are computed lane by lane in
-  // a loop the compiler vectorises, then summed into the particles in list order, so the sums
-  // (and every bit of the result) are those of a pair-by-pair loop.
   PairLawConsts law;
   law.coh = pp_.cohesion_j_m3 * cohesion_scale_;
   law.es = pp_.e_star_pa;
@@ -734,107 +819,73 @@ void Engine::compute_forces() {
     }
   }
   if (lanes > 0) flush();
-  // Bonds: normal and shear springs with damping; break on tensile or shear stress. Batched
-  // like the contacts: gathered in bond order, computed by bond_kernel(), applied in order.
-  {
-    // Blocks of consecutive bonds: the kernel reads the bonds' constants in place; a dead bond
-    // is computed with the rest and its result dropped.
-    BondBatch bb;  // filled before it is read
-    double* __restrict pb_us = b_us_.data();
-    const std::size_t nbonds = b_i_.size();
-    for (std::size_t b0 = 0; b0 < nbonds; b0 += BondBatch::kLanes) {
-      const int count = static_cast<int>(std::min<std::size_t>(BondBatch::kLanes, nbonds - b0));
-      for (int l = 0; l < count; ++l) {
-        const std::size_t b = b0 + static_cast<std::size_t>(l);
-        const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
-        const double ri = pr[i], rj = pr[j];
-        bb.dx[l] = px[i] - px[j]; bb.dy[l] = py[i] - py[j]; bb.dz[l] = pz[i] - pz[j];
-        bb.wsx[l] = ri * pwx[i] + rj * pwx[j];
-        bb.wsy[l] = ri * pwy[i] + rj * pwy[j];
-        bb.wsz[l] = ri * pwz[i] + rj * pwz[j];
-        bb.vx[l] = pvx[i] - pvx[j]; bb.vy[l] = pvy[i] - pvy[j]; bb.vz[l] = pvz[i] - pvz[j];
-        bb.usx[l] = pb_us[3 * b]; bb.usy[l] = pb_us[3 * b + 1]; bb.usz[l] = pb_us[3 * b + 2];
+}
+
+// Bonds: normal and shear springs with damping; break on tensile or shear stress. Batched
+// like the contacts: gathered in bond order, computed by bond_kernel(), applied in order.
+void Engine::bond_forces() {
+  const double* __restrict px = x.data();
+  const double* __restrict py = y.data();
+  const double* __restrict pz = z.data();
+  const double* __restrict pvx = vx.data();
+  const double* __restrict pvy = vy.data();
+  const double* __restrict pvz = vz.data();
+  const double* __restrict pwx = wx.data();
+  const double* __restrict pwy = wy.data();
+  const double* __restrict pwz = wz.data();
+  const double* __restrict pr = r.data();
+  double* __restrict pfx = fx.data();
+  double* __restrict pfy = fy.data();
+  double* __restrict pfz = fz.data();
+  double* __restrict ptx = tx.data();
+  double* __restrict pty = ty.data();
+  double* __restrict ptz = tz.data();
+  // Blocks of consecutive bonds: the kernel reads the bonds' constants in place; a dead bond
+  // is computed with the rest and its result dropped.
+  BondBatch bb;  // filled before it is read
+  double* __restrict pb_us = b_us_.data();
+  const std::size_t nbonds = b_i_.size();
+  for (std::size_t b0 = 0; b0 < nbonds; b0 += BondBatch::kLanes) {
+    const int count = static_cast<int>(std::min<std::size_t>(BondBatch::kLanes, nbonds - b0));
+    for (int l = 0; l < count; ++l) {
+      const std::size_t b = b0 + static_cast<std::size_t>(l);
+      const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
+      const double ri = pr[i], rj = pr[j];
+      bb.dx[l] = px[i] - px[j]; bb.dy[l] = py[i] - py[j]; bb.dz[l] = pz[i] - pz[j];
+      bb.wsx[l] = ri * pwx[i] + rj * pwx[j];
+      bb.wsy[l] = ri * pwy[i] + rj * pwy[j];
+      bb.wsz[l] = ri * pwz[i] + rj * pwz[j];
+      bb.vx[l] = pvx[i] - pvx[j]; bb.vy[l] = pvy[i] - pvy[j]; bb.vz[l] = pvz[i] - pvz[j];
+      bb.usx[l] = pb_us[3 * b]; bb.usy[l] = pb_us[3 * b + 1]; bb.usz[l] = pb_us[3 * b + 2];
+    }
+    const BondConsts bc{b_len0_.data() + b0, b_kn_.data() + b0, b_ks_.data() + b0,
+                        b_gn_.data() + b0, b_gs_.data() + b0, b_area_.data() + b0,
+                        b_sig_.data() + b0, b_tau_.data() + b0, b_fn_safe_.data() + b0,
+                        b_fs2_safe_.data() + b0};
+    bond_kernel(bb, bc, count, dt_);
+    for (int l = 0; l < count; ++l) {
+      const std::size_t b = b0 + static_cast<std::size_t>(l);
+      if (!b_alive_[b]) continue;
+      if (bb.broken[l]) {
+        b_alive_[b] = 0;
+        ++bonds_broken_;
+        continue;
       }
-      const BondConsts bc{b_len0_.data() + b0, b_kn_.data() + b0, b_ks_.data() + b0,
-                          b_gn_.data() + b0, b_gs_.data() + b0, b_area_.data() + b0,
-                          b_sig_.data() + b0, b_tau_.data() + b0, b_fn_safe_.data() + b0,
-                          b_fs2_safe_.data() + b0};
-      bond_kernel(bb, bc, count, dt_);
-      for (int l = 0; l < count; ++l) {
-        const std::size_t b = b0 + static_cast<std::size_t>(l);
-        if (!b_alive_[b]) continue;
-        if (bb.broken[l]) {
-          b_alive_[b] = 0;
-          ++bonds_broken_;
-          continue;
-        }
-        const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
-        pb_us[3 * b] = bb.usx[l];
-        pb_us[3 * b + 1] = bb.usy[l];
-        pb_us[3 * b + 2] = bb.usz[l];
-        pfx[i] += bb.fx[l]; pfy[i] += bb.fy[l]; pfz[i] += bb.fz[l];
-        pfx[j] -= bb.fx[l]; pfy[j] -= bb.fy[l]; pfz[j] -= bb.fz[l];
-        const double ri = pr[i], rj = pr[j];
-        ptx[i] -= ri * bb.cx[l]; pty[i] -= ri * bb.cy[l]; ptz[i] -= ri * bb.cz[l];
-        ptx[j] -= rj * bb.cx[l]; pty[j] -= rj * bb.cy[l]; ptz[j] -= rj * bb.cz[l];
-      }
+      const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
+      pb_us[3 * b] = bb.usx[l];
+      pb_us[3 * b + 1] = bb.usy[l];
+      pb_us[3 * b + 2] = bb.usz[l];
+      pfx[i] += bb.fx[l]; pfy[i] += bb.fy[l]; pfz[i] += bb.fz[l];
+      pfx[j] -= bb.fx[l]; pfy[j] -= bb.fy[l]; pfz[j] -= bb.fz[l];
+      const double ri = pr[i], rj = pr[j];
+      ptx[i] -= ri * bb.cx[l]; pty[i] -= ri * bb.cy[l]; ptz[i] -= ri * bb.cz[l];
+      ptx[j] -= rj * bb.cx[l]; pty[j] -= rj * bb.cy[l]; ptz[j] -= rj * bb.cz[l];
     }
   }
-  // Walls and needles: a contact apart clears its spring at once; those in touch are batched
-  // in (wall, particle) order and applied in that order.
-  obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
-  WallBatch wb;  // filled before it is read
-  int lanes_w = 0;
-  auto flush_walls = [&] {
-    wall_kernel(wb, lanes_w, dt_);
-    for (int l = 0; l < lanes_w; ++l) {
-      const auto i = static_cast<std::size_t>(wb.i[l]);
-      const std::size_t hk = wb.hk[l];
-      wall_shear_[3 * hk] = wb.shx[l];
-      wall_shear_[3 * hk + 1] = wb.shy[l];
-      wall_shear_[3 * hk + 2] = wb.shz[l];
-      pfx[i] += wb.fx[l]; pfy[i] += wb.fy[l]; pfz[i] += wb.fz[l];
-      ptx[i] += wb.tx[l]; pty[i] += wb.ty[l]; ptz[i] += wb.tz[l];
-      Vec3& of = obj_force_[wb.obj[l]];
-      of = of - Vec3{wb.fx[l], wb.fy[l], wb.fz[l]};
-    }
-    lanes_w = 0;
-  };
-  // A contact apart has no spring (written only when it had one).
-  auto clear_spring = [&](std::size_t hk) {
-    double* h = &wall_shear_[3 * hk];
-    if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
-  };
-  // n points from the wall into the particle.
-  auto wall_contact = [&](std::size_t i, std::size_t obj, Vec3 nv, double overlap, double r_eff,
-                          Vec3 wall_vel, const PairLaw& law, double cohesion_area_m2) {
-    const std::size_t hk = obj * n + i;
-    if (overlap <= 0.0) return clear_spring(hk);
-    const int l = lanes_w++;
-    wb.hk[l] = hk;
-    wb.obj[l] = obj;
-    wb.i[l] = static_cast<int>(i);
-    wb.nx[l] = nv.x; wb.ny[l] = nv.y; wb.nz[l] = nv.z;
-    wb.ov[l] = overlap;
-    wb.reff[l] = r_eff;
-    wb.area[l] = cohesion_area_m2;
-    wb.vx[l] = pvx[i] - wall_vel.x; wb.vy[l] = pvy[i] - wall_vel.y; wb.vz[l] = pvz[i] - wall_vel.z;
-    wb.wx[l] = pwx[i]; wb.wy[l] = pwy[i]; wb.wz[l] = pwz[i];
-    wb.r[l] = pr[i];
-    wb.m[l] = m[i];
-    wb.inv_i[l] = pinv_i[i];
-    wb.shx[l] = wall_shear_[3 * hk];
-    wb.shy[l] = wall_shear_[3 * hk + 1];
-    wb.shz[l] = wall_shear_[3 * hk + 2];
-    wb.es[l] = law.e_star_pa;
-    wb.gs[l] = law.g_star_pa;
-    wb.beta[l] = law.beta;
-    wb.friction[l] = law.friction;
-    wb.rolling[l] = law.rolling_friction;
-    wb.coh[l] = law.cohesion_j_m3;
-    wb.pull_off[l] = law.pull_off_n;
-    if (lanes_w == WallBatch::kLanes) flush_walls();
-  };
+}
+
+void Engine::plane_forces(WallGather& g) {
+  const std::size_t n = r.size();
   if (plane_lists_.size() != planes_.size()) plane_lists_.assign(planes_.size(), PlaneList{});
   for (std::size_t p = 0; p < planes_.size(); ++p) {
     const Plane& pl = planes_[p];
@@ -843,11 +894,11 @@ void Engine::compute_forces() {
       const double dist = pl.n.x * x[i] + pl.n.y * y[i] + pl.n.z * z[i] - pl.offset_m;
       const double ov = r[i] - dist;
       if (ov <= 0.0) {
-        clear_spring(p * n + i);
+        g.clear_spring(p * n + i);
         return ov;
       }
       const double area = kPi * (r[i] * r[i] - dist * dist);
-      wall_contact(i, p, pl.n, ov, r[i], pl.vel_m_s, pc_, area);
+      g.add(i, p, pl.n, ov, r[i], pl.vel_m_s, pc_, area);
       return ov;
     };
     PlaneList& list = plane_lists_[p];
@@ -877,6 +928,10 @@ void Engine::compute_forces() {
     list.n = pl.n;
     list.offset_m = pl.offset_m;
   }
+}
+
+void Engine::capsule_forces(WallGather& g) {
+  const std::size_t n = r.size();
   if (capsule_lists_.size() != capsules_.size())
     capsule_lists_.assign(capsules_.size(), CapsuleList{});
   for (std::size_t c = 0; c < capsules_.size(); ++c) {
@@ -896,7 +951,7 @@ void Engine::compute_forces() {
       const double reff = r[i] * cp.radius_m / (r[i] + cp.radius_m);
       const double dp = dist - cp.radius_m;  // centre to needle surface
       const double area = ov > 0 ? kPi * std::max(r[i] * r[i] - dp * dp, 0.0) : 0.0;
-      wall_contact(i, obj, nv, ov, reff, cp.vel_m_s, pn_, area);
+      g.add(i, obj, nv, ov, reff, cp.vel_m_s, pn_, area);
     };
     // A particle outside the capsule's box grown by the largest particle cannot touch it.
     CapsuleList& list = capsule_lists_[c];
@@ -930,7 +985,7 @@ void Engine::compute_forces() {
                        yi > by1 + margin || zi < bz0 - margin || zi > bz1 + margin))
         list.near.push_back(static_cast<int>(i));
       if (!cp.active || xi < bx0 || xi > bx1 || yi < by0 || yi > by1 || zi < bz0 || zi > bz1)
-        clear_spring(obj * n + i);
+        g.clear_spring(obj * n + i);
       else
         touch(i);
     }
@@ -940,7 +995,6 @@ void Engine::compute_forces() {
     list.b = cp.b;
     list.radius_m = cp.radius_m;
   }
-  if (lanes_w > 0) flush_walls();
 }
 
 void Engine::step() {

@@ -120,6 +120,13 @@ class Engine {
 
  private:
   void compute_forces();
+  // compute_forces() in parts, in the order they add to the sums.
+  void clear_forces();  // gravity, no torque
+  void pair_forces();   // particle-particle contacts
+  void bond_forces();
+  struct WallGather;    // wall and needle contacts in touch, batched for the wall kernel
+  void plane_forces(WallGather& g);
+  void capsule_forces(WallGather& g);
   void build_neighbours();
   bool needs_rebuild();  // also notes the drift when the list stays
   bool have_list() const { return nb_off_.size() == r.size() + 1 && x0_.size() == r.size(); }
