@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Core>
+
 #include "json_util.hpp"
 
 namespace rowfeed::plant {
@@ -52,11 +54,18 @@ ClawSolution solve_claw_for_plate_gap(double X_mm, double A_mm, double Y_mm, dou
 NeedlePose needle_pose(const ClawDesign& d, double stroke_mm) {
   const double r = std::clamp(stroke_mm, 0.0, d.stroke_mm);
   const double h = d.plate_gap_mm + d.stroke_mm - r;
-  const double b = std::atan((d.pivot_distance_mm - d.hole_distance_mm) / (2.0 * h));
+  // The right-hand needle in the claw's plane: x across from the centre line, z up from the
+  // fixed plate. It runs from its pivot through its hole; the tip is Z along it.
+  const Eigen::Vector2d pivot(d.pivot_distance_mm / 2.0, h);
+  const Eigen::Vector2d hole(d.hole_distance_mm / 2.0, 0.0);
+  const Eigen::Vector2d to_hole = hole - pivot;
+  const double b = std::atan(to_hole.x() / to_hole.y());  // from vertical: tan b = (X - L) / (2 h)
+  const Eigen::Vector2d along(-std::sin(b), -std::cos(b));  // unit, pivot to tip
+  const Eigen::Vector2d tip = pivot + d.needle_length_mm * along;
   NeedlePose p;
   p.beta_deg = b / kDeg;
-  p.tip_gap_mm = 2.0 * (d.pivot_distance_mm / 2.0 - d.needle_length_mm * std::sin(b));
-  p.tip_below_plate_mm = d.needle_length_mm * std::cos(b) - h;
+  p.tip_gap_mm = 2.0 * tip.x();  // the left needle mirrors it
+  p.tip_below_plate_mm = -tip.y();
   return p;
 }
 
