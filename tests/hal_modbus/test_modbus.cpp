@@ -3,6 +3,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hal/config_error.hpp"
+#include "hal/modbus_tcp/axis_block.hpp"
 #include "hal/modbus_tcp/modbus_backend.hpp"
 #include "plant_server.hpp"
 
@@ -104,6 +106,41 @@ TEST_CASE("the I/O map refuses bad entries and names the key", "[io_map]") {
   CHECK_THROWS_WITH(m.check_covers(hal::SymbolTable::load(kConfig + "/symbols.json"), "m"), Catch::Contains("I_START"));
   CHECK(command_block_registers(Format::float64) == 36);
   CHECK(status_block_registers(Format::float32) == 6);
+}
+
+TEST_CASE("axis commands: the block's slot layout, and every call through it and back", "[io_map]") {
+  using hal::AxisCommand;
+  CHECK(command_slot_offset(Format::float64, 0) == 2);
+  CHECK(command_slot_offset(Format::float64, 1) == 2 + 1 + 4 * 4);
+  CHECK(command_slot_offset(Format::float32, kMaxAxisCommands) == command_block_registers(Format::float32));
+  // Each call as the firmware makes it, its op code and p1..p4 (docs/modbus.md).
+  struct Case {
+    AxisCommand c;
+    std::uint16_t op;
+    std::array<double, 4> p;
+  };
+  const Case cases[] = {
+      {AxisCommand::move_absolute(12.5, 80.0, 400.0), 1, {12.5, 80.0, 400.0, 0.0}},
+      {AxisCommand::move_relative(-3.25, 40.0, 200.0), 2, {-3.25, 40.0, 200.0, 0.0}},
+      {AxisCommand::move_velocity(-15.0, 300.0), 3, {-15.0, 300.0, 0.0, 0.0}},
+      {AxisCommand::stop(1000.0), 4, {1000.0, 0.0, 0.0, 0.0}},
+      {AxisCommand::home(-20.0, 500.0, 1.5, 700.0), 5, {-20.0, 500.0, 1.5, 700.0}},
+      {AxisCommand::set_position(42.0), 6, {42.0, 0.0, 0.0, 0.0}},
+      {AxisCommand::reset_error(), 7, {0.0, 0.0, 0.0, 0.0}},
+  };
+  for (const bool little : {false, true})
+    for (const auto& k : cases) {
+      std::uint16_t slot[1 + 4 * 4] = {};
+      encode_command(k.c, Format::float64, little, slot);
+      CHECK(slot[0] == k.op);
+      for (int i = 0; i < 4; ++i) CHECK(decode(slot + 1 + 4 * i, Format::float64, little) == k.p[static_cast<std::size_t>(i)]);
+      const AxisCommand back = decode_command(slot, Format::float64, little);
+      CHECK(back.op == k.c.op);
+      CHECK(back.params() == k.c.params());
+      CHECK(back.is_motion() == (k.op == 1 || k.op == 2 || k.op == 3 || k.op == 5));
+    }
+  std::uint16_t unknown[1 + 4 * 2] = {99};
+  CHECK(decode_command(unknown, Format::float32, false).op == AxisCommand::Op::none);
 }
 
 TEST_CASE("S7-200 SMART example map parses and covers the symbol table", "[io_map]") {
