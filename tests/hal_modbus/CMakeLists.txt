@@ -5,3 +5,7 @@ foreach(case lockstep realtime mbpoll pymodbus killed restart)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plant_link.sh $<TARGET_FILE:rowfeed> ${case})
   set_tests_properties(hal_modbus:plant_link:${case} PROPERTIES TIMEOUT 120)
 endforeach()
+# Two processes paced by wall time (realtime) or exchanging 170,000 requests over 50 ms
+# response timeouts (lockstep): alone on the machine, so that a CPU-bound test beside them on
+# a 2-core box cannot starve them into a timeout.
+set_tests_properties(hal_modbus:plant_link:realtime hal_modbus:plant_link:lockstep PROPERTIES RUN_SERIAL TRUE)
