@@ -21,8 +21,9 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
-# Layers: sequences -> firmware -> hal <- plant. Each is one library; the link graph
-# is the layering: firmware does not link plant, plant does not link firmware.
+# Layers: sequences -> firmware -> hal <- plant, all above common. Each is one library; the
+# link graph is the layering: firmware does not link plant, plant does not link firmware or hal.
+add_subdirectory(common)
 add_subdirectory(hal)
 add_subdirectory(plant)
 add_subdirectory(firmware)
