@@ -2,7 +2,7 @@
 file(GLOB HAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(rowfeed_hal STATIC ${HAL_SOURCES})
 target_include_directories(rowfeed_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(rowfeed_hal PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog)
+target_link_libraries(rowfeed_hal PUBLIC rowfeed_common nlohmann_json::nlohmann_json spdlog::spdlog)
 
 # Backends, one library each, in sibling folders.
 add_subdirectory(sim)

@@ -5,7 +5,7 @@ list(REMOVE_ITEM TOOL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
 add_library(rowfeed_tools STATIC ${TOOL_SOURCES})
 target_include_directories(rowfeed_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(rowfeed_tools PUBLIC ROWFEED_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
-target_link_libraries(rowfeed_tools PUBLIC rowfeed_sequences rowfeed_firmware rowfeed_hal_sim
+target_link_libraries(rowfeed_tools PUBLIC rowfeed_common rowfeed_sequences rowfeed_firmware rowfeed_hal_sim
   rowfeed_plant rowfeed_hal CLI11::CLI11 Threads::Threads)
 target_link_libraries(rowfeed_tools PUBLIC rowfeed_hal_modbus rowfeed_hal_realtime)
 # Line editing and history for `rowfeed step` on a terminal (Debian libedit-dev).

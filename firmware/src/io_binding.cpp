@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 namespace rowfeed::firmware {
 
@@ -79,7 +79,7 @@ IoBinding::IoBinding(hal::Backend& backend, ProcessImage& image, std::vector<std
   }
   for (const auto& name : axis_names_) {
     if (std::count(axis_names_.begin(), axis_names_.end(), name) > 1) {
-      throw hal::ConfigError("io binding: axis " + name + " listed twice");
+      throw rowfeed::ConfigError("io binding: axis " + name + " listed twice");
     }
     if (auto* a = backend_.pulse_axis(name)) {
       axes_.push_back(std::make_unique<GuardedAxis>(*a, safe_));
@@ -90,7 +90,7 @@ IoBinding::IoBinding(hal::Backend& backend, ProcessImage& image, std::vector<std
   if (!missing.empty()) {
     std::string msg = "io binding: the backend has no ";
     for (std::size_t i = 0; i < missing.size(); ++i) msg += (i ? ", " : "") + missing[i];
-    throw hal::ConfigError(msg);
+    throw rowfeed::ConfigError(msg);
   }
 }
 
@@ -136,17 +136,17 @@ hal::PulseAxis& IoBinding::axis(std::string_view name) {
   if (auto* a = find_axis(name)) return *a;
   std::string bound;
   for (std::size_t i = 0; i < axis_names_.size(); ++i) bound += (i ? ", " : "") + axis_names_[i];
-  throw hal::ConfigError("io binding: axis " + std::string(name) + " is not bound (bound: " +
+  throw rowfeed::ConfigError("io binding: axis " + std::string(name) + " is not bound (bound: " +
                          (bound.empty() ? "none" : bound) + ")");
 }
 
 void IoBinding::set_stop_decel(double decel_mm_s2) {
-  if (!(decel_mm_s2 > 0.0)) throw hal::ConfigError("io binding: stop deceleration must be > 0 mm/s2");
+  if (!(decel_mm_s2 > 0.0)) throw rowfeed::ConfigError("io binding: stop deceleration must be > 0 mm/s2");
   for (auto& a : axes_) a->stop_decel_mm_s2 = decel_mm_s2;
 }
 
 void IoBinding::set_stop_decel(std::string_view axis_name, double decel_mm_s2) {
-  if (!(decel_mm_s2 > 0.0)) throw hal::ConfigError("io binding: stop deceleration must be > 0 mm/s2");
+  if (!(decel_mm_s2 > 0.0)) throw rowfeed::ConfigError("io binding: stop deceleration must be > 0 mm/s2");
   axis(axis_name);  // throws when unknown
   find_axis(axis_name)->stop_decel_mm_s2 = decel_mm_s2;
 }

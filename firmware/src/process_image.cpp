@@ -6,7 +6,7 @@
 #include <limits>
 #include <string>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 namespace rowfeed::firmware {
 namespace {
@@ -105,7 +105,7 @@ void ProcessImage::check(const hal::Address& a, std::uint32_t bytes) const {
   const std::uint64_t size = area_size(a.area);
   const std::uint64_t need = is_analog(a.area) ? 1 : bytes;
   if (static_cast<std::uint64_t>(a.byte) + need > size || a.bit > 7) {
-    throw hal::ConfigError("address " + a.str() + " is outside the " + area_name(a.area) +
+    throw rowfeed::ConfigError("address " + a.str() + " is outside the " + area_name(a.area) +
                            " area (" + std::to_string(size) + " bytes)");
   }
 }
@@ -303,7 +303,7 @@ std::optional<double> ProcessImage::forced_value(const hal::Address& a) const {
 BitRef ProcessImage::bit(std::string_view symbol) {
   const hal::Symbol& s = symbols_.at(symbol);
   if (s.type != hal::DataType::BOOL || s.address.width != hal::Width::bit) {
-    throw hal::ConfigError("symbol " + s.name + " is " + hal::to_string(s.type) + " at " +
+    throw rowfeed::ConfigError("symbol " + s.name + " is " + hal::to_string(s.type) + " at " +
                            s.address.str() + ", not a BOOL bit; use real()");
   }
   return BitRef(*this, s.address);
@@ -312,7 +312,7 @@ BitRef ProcessImage::bit(std::string_view symbol) {
 RealRef ProcessImage::real(std::string_view symbol) {
   const hal::Symbol& s = symbols_.at(symbol);
   if (s.type == hal::DataType::BOOL) {
-    throw hal::ConfigError("symbol " + s.name + " is a BOOL at " + s.address.str() +
+    throw rowfeed::ConfigError("symbol " + s.name + " is a BOOL at " + s.address.str() +
                            ", not a number; use bit()");
   }
   return RealRef(*this, s.address, s.type);

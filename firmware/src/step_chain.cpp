@@ -2,7 +2,7 @@
 
 #include <cstdio>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 namespace rowfeed::firmware {
 namespace {
@@ -27,7 +27,7 @@ StepChain::StepChain(std::string name) : name_(std::move(name)) {}
 
 void StepChain::check_step(int step, const char* what) const {
   if (step < 0 || static_cast<std::size_t>(step) >= steps_.size()) {
-    throw hal::ConfigError("step chain " + name_ + ": " + what + " step id " +
+    throw rowfeed::ConfigError("step chain " + name_ + ": " + what + " step id " +
                            std::to_string(step) + " does not exist (" +
                            std::to_string(steps_.size()) + " steps)");
   }
@@ -36,10 +36,10 @@ void StepChain::check_step(int step, const char* what) const {
 int StepChain::add_step(std::string name, StepActions actions, Duration supervision,
                         std::string alarm, std::string alarm_text) {
   if (step_id(name) >= 0) {
-    throw hal::ConfigError("step chain " + name_ + ": duplicate step name " + name);
+    throw rowfeed::ConfigError("step chain " + name_ + ": duplicate step name " + name);
   }
   if (supervision < Duration::zero()) {
-    throw hal::ConfigError("step chain " + name_ + ": step " + name +
+    throw rowfeed::ConfigError("step chain " + name_ + ": step " + name +
                            " supervision must be >= 0 (0 = none)");
   }
   if (alarm.empty()) alarm = name_ + "." + name + ".SUPERVISION";
@@ -61,7 +61,7 @@ void StepChain::add_transition(int from, int to, std::vector<Term> terms, std::s
   }
   for (const auto& t : terms) {
     if (!t.value) {
-      throw hal::ConfigError("step chain " + name_ + ": transition " + label + " term '" +
+      throw rowfeed::ConfigError("step chain " + name_ + ": transition " + label + " term '" +
                              t.label + "' has no condition");
     }
   }
@@ -90,7 +90,7 @@ bool StepChain::ready(const Transition& t) const {
 }
 
 void StepChain::update(Duration now, Duration /*period*/, AlarmList& alarms) {
-  if (steps_.empty()) throw hal::ConfigError("step chain " + name_ + " has no steps");
+  if (steps_.empty()) throw rowfeed::ConfigError("step chain " + name_ + " has no steps");
   if (pending_) {
     if (entered_ >= 0) {
       const Step& old = steps_[static_cast<std::size_t>(entered_)];

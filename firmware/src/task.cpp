@@ -2,15 +2,15 @@
 
 #include <algorithm>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 namespace rowfeed::firmware {
 
 CyclicTask::CyclicTask(TaskConfig cfg, hal::Clock& clock, IoBinding& io, Program& program,
                        AlarmList& alarms, ExecutionMeter& meter)
     : cfg_(cfg), clock_(clock), io_(io), program_(program), alarms_(alarms), meter_(meter) {
-  if (cfg_.period <= Duration::zero()) throw hal::ConfigError("task: period must be > 0");
-  if (cfg_.watchdog <= Duration::zero()) throw hal::ConfigError("task: watchdog must be > 0");
+  if (cfg_.period <= Duration::zero()) throw rowfeed::ConfigError("task: period must be > 0");
+  if (cfg_.watchdog <= Duration::zero()) throw rowfeed::ConfigError("task: watchdog must be > 0");
 }
 
 Duration CyclicTask::next_deadline() const {

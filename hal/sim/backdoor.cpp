@@ -2,7 +2,7 @@
 
 #include <utility>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "sim_backend_detail.hpp"
 
 namespace rowfeed::hal::sim {

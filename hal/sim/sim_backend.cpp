@@ -5,7 +5,7 @@
 #include <set>
 #include <utility>
 
-#include "hal/config_error.hpp"
+#include "common/json_reader.hpp"
 #include "sim_backend_detail.hpp"
 
 namespace rowfeed::hal::sim {
@@ -132,153 +132,150 @@ SimBackend::SimBackend(const hal::SymbolTable& symbols, const nlohmann::json& si
 SimBackend::~SimBackend() = default;
 
 namespace {
-[[noreturn]] void config_fail(const std::string& origin, const std::string& key,
-                              const std::string& what) {
-  throw ConfigError(origin + ": " + key + ": " + what);
+
+// A mapped symbol (an entry of section `sec`): must exist, sit in `area`, and the value must
+// be a string (the plant signal); returns the symbol and sets `signal`.
+const Symbol& symbol_for(const SymbolTable& symbols, const JsonReader& sec, const std::string& name,
+                         const nlohmann::json& v, Area area, std::string& signal) {
+  const Symbol* s = symbols.find(name);
+  if (!s) {
+    std::string near = join(symbols.nearest(name));
+    sec.fail(name, "no symbol '" + name + "' in the symbol table" +
+                       (near.empty() ? std::string{} : "; nearest: " + near));
+  }
+  if (s->address.area != area)
+    sec.fail(name, "symbol " + name + " is at " + s->address.str() + ", not in the " + area_letter(area) +
+                       " area");
+  if (!v.is_string()) sec.fail(name, "expected a plant signal name (string), got " + v.dump());
+  signal = v.get<std::string>();
+  return *s;
 }
+
+[[noreturn]] void unknown_signal(const JsonReader& at, const std::string& key, const std::string& sig,
+                                 const char* kind, const std::vector<std::string>& known) {
+  at.fail(key, "unknown plant signal '" + sig + "'; " + kind + " are: " + join(known));
+}
+
 }  // namespace
 
 void SimBackend::configure() {
-  const auto fail = [this](const std::string& key, const std::string& what) {
-    config_fail(origin_, key, what);
-  };
-  const SignalNames names = signal_names();
-  if (!(substep_ > Duration::zero())) fail("substep", "must be > 0");
-  if (!config_.is_object()) fail("(top)", "expected an object with inputs, outputs, axes");
-  static const std::set<std::string> kKeys{"inputs", "analog_inputs", "outputs",
-                                           "analog_outputs", "axes", "max_pulse_rate_hz"};
-  // Keys starting with '_' are comments.
-  for (const auto& [k, v] : config_.items()) {
-    if (!kKeys.count(k) && k.rfind('_', 0) != 0)
-      fail(k, "unknown key; expected inputs, analog_inputs, outputs, analog_outputs, axes, "
-              "max_pulse_rate_hz");
-  }
-  const auto section = [&](const char* key) -> const nlohmann::json* {
-    auto it = config_.find(key);
-    if (it == config_.end()) return nullptr;
-    if (!it->is_object()) fail(key, "expected an object {\"SYMBOL\": \"plant signal\", ...}");
-    return &*it;
-  };
-  // A mapped symbol: must exist, sit in `area`, and the value must be a string.
-  const auto symbol_for = [&](const std::string& key, const std::string& name,
-                              const nlohmann::json& v, Area area) -> const Symbol& {
-    const Symbol* s = symbols_.find(name);
-    if (!s) {
-      std::string near = join(symbols_.nearest(name));
-      fail(key, "no symbol '" + name + "' in the symbol table" +
-                    (near.empty() ? std::string{} : "; nearest: " + near));
-    }
-    if (s->address.area != area)
-      fail(key, "symbol " + name + " is at " + s->address.str() + ", not in the " +
-                    area_letter(area) + " area");
-    if (!v.is_string()) fail(key, "expected a plant signal name (string)");
-    return *s;
-  };
-  const auto unknown_signal = [&](const std::string& key, const std::string& sig,
-                                  const char* kind, const std::vector<std::string>& known) {
-    fail(key, "unknown plant signal '" + sig + "'; " + kind + " are: " + join(known));
-  };
-
+  if (!(substep_ > Duration::zero())) throw ConfigError(origin_ + ": substep: must be > 0");
+  JsonReader r(config_, origin_);
+  r.check_keys({"inputs", "analog_inputs", "outputs", "analog_outputs", "axes", "max_pulse_rate_hz"});
   std::set<std::string> mapped;
-  if (const auto* sec = section("inputs")) {
-    for (const auto& [name, v] : sec->items()) {
-      const std::string key = "inputs." + name;
-      const Symbol& s = symbol_for(key, name, v, Area::input);
-      if (s.type != DataType::BOOL) fail(key, "symbol " + name + " must be BOOL");
-      const std::string sig = v.get<std::string>();
-      auto p = std::make_unique<InputPoint>();
-      p->symbol = name;
-      p->source.name = sig;
-      bool found = false;
-      for (const auto& ss : kSensors)
-        if (sig == ss.name) {
-          p->source.kind = Source::Kind::sensor;
-          p->source.sensor = ss.field;
-          found = true;
-        }
-      for (const auto& ps : kPanelButtons)
-        if (sig == ps.name) {
-          p->source.kind = Source::Kind::panel;
-          p->source.panel = ps.field;
-          found = true;
-        }
-      if (sig == kConstFalse || sig == kConstTrue) {
-        p->source.kind = Source::Kind::constant;
-        p->source.constant = sig == kConstTrue;
+  if (auto sec = r.sub("inputs")) configure_inputs(*sec, mapped);
+  if (auto sec = r.sub("analog_inputs")) configure_analog_inputs(*sec, mapped);
+  if (auto sec = r.sub("outputs")) configure_outputs(*sec, mapped);
+  if (auto sec = r.sub("analog_outputs")) configure_analog_outputs(*sec, mapped);
+  check_every_symbol_mapped(r, mapped);
+  r.read_positive("max_pulse_rate_hz", max_pulse_rate_hz_, "Hz");
+  if (auto sec = r.sub("axes")) configure_axes(*sec);
+}
+
+void SimBackend::configure_inputs(JsonReader& sec, std::set<std::string>& mapped) {
+  const SignalNames names = signal_names();
+  for (const auto& [name, v] : sec.entries()) {
+    std::string sig;
+    const Symbol& s = symbol_for(symbols_, sec, name, *v, Area::input, sig);
+    if (s.type != DataType::BOOL) sec.fail(name, "symbol " + name + " must be BOOL");
+    auto p = std::make_unique<InputPoint>();
+    p->symbol = name;
+    p->source.name = sig;
+    bool found = false;
+    for (const auto& ss : kSensors)
+      if (sig == ss.name) {
+        p->source.kind = Source::Kind::sensor;
+        p->source.sensor = ss.field;
         found = true;
       }
-      if (!found) unknown_signal(key, sig, "inputs", names.inputs);
-      mapped.insert(name);
-      inputs_.push_back(std::move(p));
-    }
-  }
-  if (const auto* sec = section("analog_inputs")) {
-    for (const auto& [name, v] : sec->items()) {
-      const std::string key = "analog_inputs." + name;
-      const Symbol& s = symbol_for(key, name, v, Area::analog_input);
-      const std::string sig = v.get<std::string>();
-      const AnalogSignal* as = nullptr;
-      for (const auto& x : kAnalogSensors)
-        if (sig == x.name) as = &x;
-      if (!as) unknown_signal(key, sig, "analog inputs", names.analog_inputs);
-      if (!s.unit.empty() && s.unit != as->unit)
-        fail(key, "symbol " + name + " is in " + s.unit + " but " + sig + " is in " + as->unit);
-      auto p = std::make_unique<AnalogInputPoint>();
-      p->symbol = name;
-      p->signal = sig;
-      p->field = as->field;
-      mapped.insert(name);
-      analog_inputs_.push_back(std::move(p));
-    }
-  }
-  std::map<std::string, std::string> driven;  // plant signal -> symbol
-  if (const auto* sec = section("outputs")) {
-    for (const auto& [name, v] : sec->items()) {
-      const std::string key = "outputs." + name;
-      const Symbol& s = symbol_for(key, name, v, Area::output);
-      if (s.type != DataType::BOOL) fail(key, "symbol " + name + " must be BOOL");
-      const std::string sig = v.get<std::string>();
-      auto p = std::make_unique<OutputPoint>();
-      p->symbol = name;
-      p->safe = s.safe_value != 0.0;
-      p->sink.name = sig;
-      bool found = sig == kNone;
-      for (const auto& cs : kCommands)
-        if (sig == cs.name) {
-          p->sink.kind = Sink::Kind::command;
-          p->sink.command = cs.field;
-          found = true;
-        }
-      for (const auto& ps : kPanelLamps)
-        if (sig == ps.name) {
-          p->sink.kind = Sink::Kind::panel;
-          p->sink.panel = ps.field;
-          found = true;
-        }
-      if (!found) unknown_signal(key, sig, "outputs", names.outputs);
-      if (sig != kNone) {
-        auto [it, fresh] = driven.emplace(sig, name);
-        if (!fresh) fail(key, "plant signal '" + sig + "' is already driven by " + it->second);
+    for (const auto& ps : kPanelButtons)
+      if (sig == ps.name) {
+        p->source.kind = Source::Kind::panel;
+        p->source.panel = ps.field;
+        found = true;
       }
-      p->requested = p->delivered = p->safe;
-      mapped.insert(name);
-      outputs_.push_back(std::move(p));
+    if (sig == kConstFalse || sig == kConstTrue) {
+      p->source.kind = Source::Kind::constant;
+      p->source.constant = sig == kConstTrue;
+      found = true;
     }
+    if (!found) unknown_signal(sec, name, sig, "inputs", names.inputs);
+    mapped.insert(name);
+    inputs_.push_back(std::move(p));
   }
-  if (const auto* sec = section("analog_outputs")) {
-    for (const auto& [name, v] : sec->items()) {
-      const std::string key = "analog_outputs." + name;
-      const Symbol& s = symbol_for(key, name, v, Area::analog_output);
-      if (v.get<std::string>() != kNone)
-        unknown_signal(key, v.get<std::string>(), "analog outputs", names.analog_outputs);
-      auto p = std::make_unique<AnalogOutputPoint>();
-      p->symbol = name;
-      p->safe = p->requested = p->delivered = s.safe_value;
-      mapped.insert(name);
-      analog_outputs_.push_back(std::move(p));
+}
+
+void SimBackend::configure_analog_inputs(JsonReader& sec, std::set<std::string>& mapped) {
+  const SignalNames names = signal_names();
+  for (const auto& [name, v] : sec.entries()) {
+    std::string sig;
+    const Symbol& s = symbol_for(symbols_, sec, name, *v, Area::analog_input, sig);
+    const AnalogSignal* as = nullptr;
+    for (const auto& x : kAnalogSensors)
+      if (sig == x.name) as = &x;
+    if (!as) unknown_signal(sec, name, sig, "analog inputs", names.analog_inputs);
+    if (!s.unit.empty() && s.unit != as->unit)
+      sec.fail(name, "symbol " + name + " is in " + s.unit + " but " + sig + " is in " + as->unit);
+    auto p = std::make_unique<AnalogInputPoint>();
+    p->symbol = name;
+    p->signal = sig;
+    p->field = as->field;
+    mapped.insert(name);
+    analog_inputs_.push_back(std::move(p));
+  }
+}
+
+void SimBackend::configure_outputs(JsonReader& sec, std::set<std::string>& mapped) {
+  const SignalNames names = signal_names();
+  std::map<std::string, std::string> driven;  // plant signal -> symbol
+  for (const auto& [name, v] : sec.entries()) {
+    std::string sig;
+    const Symbol& s = symbol_for(symbols_, sec, name, *v, Area::output, sig);
+    if (s.type != DataType::BOOL) sec.fail(name, "symbol " + name + " must be BOOL");
+    auto p = std::make_unique<OutputPoint>();
+    p->symbol = name;
+    p->safe = s.safe_value != 0.0;
+    p->sink.name = sig;
+    bool found = sig == kNone;
+    for (const auto& cs : kCommands)
+      if (sig == cs.name) {
+        p->sink.kind = Sink::Kind::command;
+        p->sink.command = cs.field;
+        found = true;
+      }
+    for (const auto& ps : kPanelLamps)
+      if (sig == ps.name) {
+        p->sink.kind = Sink::Kind::panel;
+        p->sink.panel = ps.field;
+        found = true;
+      }
+    if (!found) unknown_signal(sec, name, sig, "outputs", names.outputs);
+    if (sig != kNone) {
+      auto [it, fresh] = driven.emplace(sig, name);
+      if (!fresh) sec.fail(name, "plant signal '" + sig + "' is already driven by " + it->second);
     }
+    p->requested = p->delivered = p->safe;
+    mapped.insert(name);
+    outputs_.push_back(std::move(p));
   }
-  // Every I / Q / AI / AQ symbol needs a wire in simulation.
+}
+
+void SimBackend::configure_analog_outputs(JsonReader& sec, std::set<std::string>& mapped) {
+  const SignalNames names = signal_names();
+  for (const auto& [name, v] : sec.entries()) {
+    std::string sig;
+    const Symbol& s = symbol_for(symbols_, sec, name, *v, Area::analog_output, sig);
+    if (sig != kNone) unknown_signal(sec, name, sig, "analog outputs", names.analog_outputs);
+    auto p = std::make_unique<AnalogOutputPoint>();
+    p->symbol = name;
+    p->safe = p->requested = p->delivered = s.safe_value;
+    mapped.insert(name);
+    analog_outputs_.push_back(std::move(p));
+  }
+}
+
+// Every I / Q / AI / AQ symbol needs a wire in simulation.
+void SimBackend::check_every_symbol_mapped(const JsonReader& r, const std::set<std::string>& mapped) const {
   const std::pair<Area, const char*> areas[] = {{Area::input, "inputs"},
                                                 {Area::output, "outputs"},
                                                 {Area::analog_input, "analog_inputs"},
@@ -286,79 +283,54 @@ void SimBackend::configure() {
   for (const auto& [area, key] : areas) {
     for (const Symbol* s : symbols_.in_area(area)) {
       if (!mapped.count(s->name))
-        fail(std::string(key) + "." + s->name,
-             "symbol " + s->name + " (" + s->address.str() + ") has no entry; map it to a plant "
-             "signal (" + (area == Area::input ? "or const.false" : "or none") + ")");
+        r.fail(std::string(key) + "." + s->name,
+               "symbol " + s->name + " (" + s->address.str() + ") has no entry; map it to a plant "
+               "signal (" + (area == Area::input ? "or const.false" : "or none") + ")");
     }
   }
+}
 
-  if (auto it = config_.find("max_pulse_rate_hz"); it != config_.end()) {
-    if (!it->is_number() || !(it->get<double>() > 0.0))
-      fail("max_pulse_rate_hz", "expected a number > 0 (Hz)");
-    max_pulse_rate_hz_ = it->get<double>();
-  }
-
-  auto ax = config_.find("axes");
-  if (ax != config_.end()) {
-    if (!ax->is_object()) fail("axes", "expected an object {\"AXIS\": {\"plant\": ...}, ...}");
-    std::map<std::string, std::string> used;  // plant axis -> config axis
-    for (const auto& [name, v] : ax->items()) {
-      if (name.rfind('_', 0) == 0) continue;
-      const std::string key = "axes." + name;
-      if (!v.is_object()) fail(key, "expected an object with plant, max_speed_mm_s, "
-                                    "max_accel_mm_s2, reference");
-      static const std::set<std::string> kAxisKeys{"plant", "max_speed_mm_s", "max_accel_mm_s2",
-                                                   "reference"};
-      for (const auto& [k, x] : v.items()) {
-        (void)x;
-        if (!kAxisKeys.count(k) && k.rfind('_', 0) != 0)
-          fail(key + "." + k, "unknown key; expected plant, max_speed_mm_s, max_accel_mm_s2, "
-                              "reference");
+void SimBackend::configure_axes(JsonReader& sec) {
+  const SignalNames names = signal_names();
+  std::map<std::string, std::string> used;  // plant axis -> config axis
+  for (const auto& [name, v] : sec.entries()) {
+    JsonReader ax(*v, sec.where(name));
+    ax.check_keys({"plant", "max_speed_mm_s", "max_accel_mm_s2", "reference"});
+    std::string plant_axis;
+    ax.required("plant").read("plant", plant_axis);
+    const AxisSignal* as = nullptr;
+    for (const auto& x : kAxes)
+      if (plant_axis == x.name) as = &x;
+    if (!as) unknown_signal(ax, "plant", plant_axis, "axes", names.axes);
+    auto [it, fresh] = used.emplace(plant_axis, name);
+    if (!fresh) ax.fail("plant", "plant axis '" + plant_axis + "' is already axis " + it->second);
+    AxisLimits lim;
+    ax.required("max_speed_mm_s").read_positive("max_speed_mm_s", lim.max_speed_mm_s, "mm/s");
+    ax.required("max_accel_mm_s2").read_positive("max_accel_mm_s2", lim.max_accel_mm_s2, "mm/s^2");
+    lim.pulses_per_mm = (machine_.params().*(as->steps_per_mm))();
+    if (!(lim.pulses_per_mm > 0.0) || !std::isfinite(lim.pulses_per_mm))
+      ax.fail("plant", "the machine's steps per mm for '" + plant_axis + "' is not > 0");
+    if (lim.max_speed_mm_s * lim.pulses_per_mm > max_pulse_rate_hz_)
+      ax.fail("max_speed_mm_s", std::to_string(lim.max_speed_mm_s) + " mm/s at " +
+                                    std::to_string(lim.pulses_per_mm) + " pulses/mm exceeds max_pulse_rate_hz " +
+                                    std::to_string(max_pulse_rate_hz_));
+    auto a = std::make_unique<Axis>(name, lim);
+    a->plant_axis = plant_axis;
+    a->steps = as->steps;
+    std::string ref;
+    if (ax.read("reference", ref)) {
+      std::vector<std::string> sensors;
+      for (const auto& ss : kSensors) {
+        sensors.emplace_back(ss.name);
+        if (ref == ss.name) a->reference = ss.field;
       }
-      auto pl = v.find("plant");
-      if (pl == v.end() || !pl->is_string()) fail(key + ".plant", "expected a plant axis name");
-      const std::string plant_axis = pl->get<std::string>();
-      const AxisSignal* as = nullptr;
-      for (const auto& x : kAxes)
-        if (plant_axis == x.name) as = &x;
-      if (!as) unknown_signal(key + ".plant", plant_axis, "axes", names.axes);
-      auto [it, fresh] = used.emplace(plant_axis, name);
-      if (!fresh) fail(key + ".plant", "plant axis '" + plant_axis + "' is already axis " + it->second);
-      const auto positive = [&](const char* k) {
-        auto x = v.find(k);
-        if (x == v.end() || !x->is_number() || !(x->get<double>() > 0.0))
-          fail(key + "." + k, "expected a number > 0");
-        return x->get<double>();
-      };
-      AxisLimits lim;
-      lim.max_speed_mm_s = positive("max_speed_mm_s");
-      lim.max_accel_mm_s2 = positive("max_accel_mm_s2");
-      lim.pulses_per_mm = (machine_.params().*(as->steps_per_mm))();
-      if (!(lim.pulses_per_mm > 0.0) || !std::isfinite(lim.pulses_per_mm))
-        fail(key + ".plant", "the machine's steps per mm for '" + plant_axis + "' is not > 0");
-      if (lim.max_speed_mm_s * lim.pulses_per_mm > max_pulse_rate_hz_)
-        fail(key + ".max_speed_mm_s",
-             std::to_string(lim.max_speed_mm_s) + " mm/s at " + std::to_string(lim.pulses_per_mm) +
-                 " pulses/mm exceeds max_pulse_rate_hz " + std::to_string(max_pulse_rate_hz_));
-      auto a = std::make_unique<Axis>(name, lim);
-      a->plant_axis = plant_axis;
-      a->steps = as->steps;
-      if (auto r = v.find("reference"); r != v.end()) {
-        if (!r->is_string()) fail(key + ".reference", "expected a sensor name");
-        const std::string ref = r->get<std::string>();
-        std::vector<std::string> sensors;
-        for (const auto& ss : kSensors) {
-          sensors.emplace_back(ss.name);
-          if (ref == ss.name) a->reference = ss.field;
-        }
-        if (!a->reference) unknown_signal(key + ".reference", ref, "sensors", sensors);
-        for (const auto& ip : inputs_)
-          if (ip->source.kind == Source::Kind::sensor && ip->source.sensor == a->reference)
-            a->reference_holds.push_back(ip.get());
-      }
-      a->latched = a->gen.status();
-      axes_.push_back(std::move(a));
+      if (!a->reference) unknown_signal(ax, "reference", ref, "sensors", sensors);
+      for (const auto& ip : inputs_)
+        if (ip->source.kind == Source::Kind::sensor && ip->source.sensor == a->reference)
+          a->reference_holds.push_back(ip.get());
     }
+    a->latched = a->gen.status();
+    axes_.push_back(std::move(a));
   }
 }
 

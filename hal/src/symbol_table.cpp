@@ -5,7 +5,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/json_reader.hpp"
+#include "common/nearest.hpp"
 
 namespace rowfeed::hal {
 
@@ -42,21 +43,6 @@ bool overlaps(const Address& a, const Address& b) {
   return a.byte < b_end && b.byte < a_end;
 }
 
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const bool same = std::toupper(static_cast<unsigned char>(a[i - 1])) ==
-                        std::toupper(static_cast<unsigned char>(b[j - 1]));
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (same ? 0 : 1)});
-    }
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
 }  // namespace
 
 const char* to_string(DataType t) {
@@ -83,58 +69,51 @@ void SymbolTable::add(Symbol s) {
 }
 
 SymbolTable SymbolTable::from_json(const nlohmann::json& j, const std::string& origin) {
-  if (!j.is_object() || !j.contains("symbols") || !j["symbols"].is_array())
-    throw ConfigError(origin + ": expected an object with an array \"symbols\"");
+  JsonReader top(j, origin);
+  const nlohmann::json* list = top.required("symbols").array("symbols");
+  top.finish();
   SymbolTable table;
-  std::size_t index = 0;
-  for (const auto& e : j["symbols"]) {
-    const std::string where = origin + ": symbols[" + std::to_string(index++) + "]";
-    if (!e.is_object()) throw ConfigError(where + ": expected an object");
-    auto text = [&](const char* key, bool required) -> std::string {
-      if (!e.contains(key)) {
-        if (required) throw ConfigError(where + ": missing key \"" + key + "\"");
-        return {};
-      }
-      if (!e[key].is_string())
-        throw ConfigError(where + ": key \"" + key + "\" must be a string");
-      return e[key].get<std::string>();
-    };
+  for (std::size_t index = 0; index < list->size(); ++index) {
+    JsonReader e((*list)[index], JsonReader::element(top.where("symbols"), index));
+    e.known({"name", "address", "type", "comment", "unit", "safe", "filter_ms"});
     Symbol s;
-    s.name = text("name", true);
-    const std::string w = where + " (" + s.name + ")";
-    if (s.name.empty()) throw ConfigError(where + ": \"name\" is empty");
-    std::string why;
-    auto addr = parse_address(text("address", true), &why);
-    if (!addr) throw ConfigError(w + ": key \"address\": " + why);
+    e.required("name").read("name", s.name);
+    if (s.name.empty()) e.fail("name", "is empty");
+    // From here on the entry is named by its symbol too: "FILE: symbols[3] (I_H_HOME).type".
+    JsonReader w(e.json(), e.where() + " (" + s.name + ")");
+    w.known({"name", "address", "type", "comment", "unit", "safe", "filter_ms"});
+    w.finish();
+    w.required({"address", "type"});
+    std::string text, why;
+    w.read("address", text);
+    auto addr = parse_address(text, &why);
+    if (!addr) w.fail("address", why);
     s.address = *addr;
-    auto type = parse_data_type(text("type", true));
-    if (!type)
-      throw ConfigError(w + ": key \"type\": expected BOOL, BYTE, WORD, DWORD, INT, DINT or REAL");
+    w.read("type", text);
+    auto type = parse_data_type(text);
+    if (!type) w.fail("type", "expected BOOL, BYTE, WORD, DWORD, INT, DINT or REAL, got \"" + text + "\"");
     s.type = *type;
     if (!fits(s.type, s.address))
-      throw ConfigError(w + ": type " + std::string(to_string(s.type)) +
-                        " does not fit address " + s.address.str());
-    s.comment = text("comment", false);
-    s.unit = text("unit", false);
-    if (e.contains("safe")) {
+      w.fail("type " + std::string(to_string(s.type)) + " does not fit address " + s.address.str());
+    w.read("comment", s.comment);
+    w.read("unit", s.unit);
+    if (const auto* v = w.get("safe")) {
       if (s.address.area != Area::output && s.address.area != Area::analog_output)
-        throw ConfigError(w + ": key \"safe\" is only for outputs");
-      const auto& v = e["safe"];
-      if (v.is_boolean()) s.safe_value = v.get<bool>() ? 1.0 : 0.0;
-      else if (v.is_number()) s.safe_value = v.get<double>();
-      else throw ConfigError(w + ": key \"safe\" must be a boolean or a number");
+        w.fail("safe", "only for outputs");
+      if (v->is_boolean()) s.safe_value = v->get<bool>() ? 1.0 : 0.0;
+      else if (v->is_number()) s.safe_value = JsonReader::number(*v, w.where("safe"));
+      else w.fail("safe", "expected true, false or a finite number, got " + v->dump());
     }
-    if (e.contains("filter_ms")) {
+    if (const auto* v = w.get("filter_ms")) {
       if (s.address.area != Area::input || s.type != DataType::BOOL)
-        throw ConfigError(w + ": key \"filter_ms\" is only for digital inputs");
-      const auto& v = e["filter_ms"];
+        w.fail("filter_ms", "only for digital inputs");
       const auto* choice = std::end(Symbol::kInputFilterChoicesMs);
-      if (v.is_number())
+      if (v->is_number())
         choice = std::find_if(std::begin(Symbol::kInputFilterChoicesMs), std::end(Symbol::kInputFilterChoicesMs),
-                              [x = v.get<double>()](double c) { return std::abs(x - c) < 1e-9; });
+                              [x = v->get<double>()](double c) { return std::abs(x - c) < 1e-9; });
       if (choice == std::end(Symbol::kInputFilterChoicesMs))
-        throw ConfigError(w + ": key \"filter_ms\": expected one of 0, 0.2, 0.4, 0.8, 1.6, 3.2, 6.4, 12.8 "
-                              "(the S7-200 SMART's input filter times; 0 = none)");
+        w.fail("filter_ms", "expected one of 0, 0.2, 0.4, 0.8, 1.6, 3.2, 6.4, 12.8 (ms: the S7-200 SMART's "
+                            "input filter times; 0 = none), got " + v->dump());
       s.input_filter = std::chrono::microseconds(static_cast<std::int64_t>(std::lround(*choice * 1000.0)));
     }
     try {
@@ -181,22 +160,10 @@ std::vector<const Symbol*> SymbolTable::in_area(Area a) const {
 }
 
 std::vector<std::string> SymbolTable::nearest(std::string_view name, std::size_t n) const {
-  std::vector<std::pair<std::size_t, std::string>> scored;
-  for (const auto& s : symbols_) {
-    std::size_t d = edit_distance(name, s.name);
-    if (!name.empty() && s.name.size() >= name.size() &&
-        edit_distance(name, std::string_view(s.name).substr(0, name.size())) == 0)
-      d = 0;  // a prefix match ranks first
-    scored.emplace_back(d, s.name);
-  }
-  std::stable_sort(scored.begin(), scored.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
-  std::vector<std::string> out;
-  for (const auto& [d, s] : scored) {
-    if (out.size() == n) break;
-    if (d <= std::max<std::size_t>(3, name.size() / 2)) out.push_back(s);
-  }
-  return out;
+  std::vector<std::string> names;
+  names.reserve(symbols_.size());
+  for (const auto& s : symbols_) names.push_back(s.name);
+  return nearest_names(name, names, n);
 }
 
 }  // namespace rowfeed::hal

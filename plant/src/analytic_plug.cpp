@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 #include "plant/seedlings.hpp"
 
 namespace rowfeed::plant {
@@ -55,8 +55,8 @@ ClampingRequirement clamping_requirement(double depth_mm, const ClampingRequirem
 }
 
 AnalyticPlugParams AnalyticPlugParams::from_json(const nlohmann::json& j, const std::string& where) {
-  detail::check_keys(j, where,
-                     {"friction", "compressed_area_mm2", "grip_area_per_mm_mm2", "pull_out_mean_n", "pull_out_cv",
+  JsonReader r(j, where);
+  r.check_keys({"friction", "compressed_area_mm2", "grip_area_per_mm_mm2", "pull_out_mean_n", "pull_out_cv",
                       "pull_out_per_10pct_moisture", "crush_deformation_mm", "strength_cv", "best_moisture_pct",
                       "moisture_width_pct", "plug_height_mm", "plug_height_spread_mm", "floor_clearance_mm"});
   AnalyticPlugParams p;
@@ -73,7 +73,7 @@ AnalyticPlugParams AnalyticPlugParams::from_json(const nlohmann::json& j, const 
                             {"plug_height_mm", &p.plug_height_mm},
                             {"plug_height_spread_mm", &p.plug_height_spread_mm},
                             {"floor_clearance_mm", &p.floor_clearance_mm}})
-    detail::read(j, where, key, *field, 0.0);
+    r.read(key, *field, 0.0);
   return p;
 }
 

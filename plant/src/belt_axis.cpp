@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
@@ -19,24 +19,25 @@ BeltAxisParams BeltAxisParams::from_json(const nlohmann::json& j, const std::str
 
 BeltAxisParams BeltAxisParams::from_json(const nlohmann::json& j, const std::string& where,
                                          const BeltAxisParams& base) {
-  detail::check_keys(j, where, {"pulley_diameter_mm", "pulley_inertia_kg_m2", "belt_stiffness_n_per_m",
+  JsonReader r(j, where);
+  r.check_keys({"pulley_diameter_mm", "pulley_inertia_kg_m2", "belt_stiffness_n_per_m",
                                 "belt_damping_n_s_per_m", "carriage_mass_kg", "coulomb_friction_n",
                                 "viscous_friction_n_s_per_m", "load_force_n", "gravity_fraction", "min_mm",
                                 "max_mm", "brake_when_disabled"});
   BeltAxisParams p = base;
-  detail::read(j, where, "pulley_diameter_mm", p.pulley_diameter_mm, 1.0, 1000.0);
-  detail::read(j, where, "pulley_inertia_kg_m2", p.pulley_inertia_kg_m2, 0.0, 10.0);
-  detail::read(j, where, "belt_stiffness_n_per_m", p.belt_stiffness_n_per_m, 1.0, 1e9);
-  detail::read(j, where, "belt_damping_n_s_per_m", p.belt_damping_n_s_per_m, 0.0, 1e6);
-  detail::read(j, where, "carriage_mass_kg", p.carriage_mass_kg, 1e-3, 1000.0);
-  detail::read(j, where, "coulomb_friction_n", p.coulomb_friction_n, 0.0, 1e5);
-  detail::read(j, where, "viscous_friction_n_s_per_m", p.viscous_friction_n_s_per_m, 0.0, 1e6);
-  detail::read(j, where, "load_force_n", p.load_force_n, 0.0, 1e5);
-  detail::read(j, where, "gravity_fraction", p.gravity_fraction, -1.0, 1.0);
-  detail::read(j, where, "min_mm", p.min_mm);
-  detail::read(j, where, "max_mm", p.max_mm);
-  detail::read(j, where, "brake_when_disabled", p.brake_when_disabled);
-  if (p.max_mm <= p.min_mm) throw hal::ConfigError(detail::key_path(where, "max_mm") + ": expected > min_mm");
+  r.read("pulley_diameter_mm", p.pulley_diameter_mm, 1.0, 1000.0);
+  r.read("pulley_inertia_kg_m2", p.pulley_inertia_kg_m2, 0.0, 10.0);
+  r.read("belt_stiffness_n_per_m", p.belt_stiffness_n_per_m, 1.0, 1e9);
+  r.read("belt_damping_n_s_per_m", p.belt_damping_n_s_per_m, 0.0, 1e6);
+  r.read("carriage_mass_kg", p.carriage_mass_kg, 1e-3, 1000.0);
+  r.read("coulomb_friction_n", p.coulomb_friction_n, 0.0, 1e5);
+  r.read("viscous_friction_n_s_per_m", p.viscous_friction_n_s_per_m, 0.0, 1e6);
+  r.read("load_force_n", p.load_force_n, 0.0, 1e5);
+  r.read("gravity_fraction", p.gravity_fraction, -1.0, 1.0);
+  r.read("min_mm", p.min_mm);
+  r.read("max_mm", p.max_mm);
+  r.read("brake_when_disabled", p.brake_when_disabled);
+  if (p.max_mm <= p.min_mm) r.fail("max_mm", "expected > min_mm");
   return p;
 }
 
@@ -46,12 +47,11 @@ DriveAxisParams DriveAxisParams::from_json(const nlohmann::json& j, const std::s
 
 DriveAxisParams DriveAxisParams::from_json(const nlohmann::json& j, const std::string& where,
                                            const DriveAxisParams& base) {
-  detail::check_keys(j, where, {"motor", "belt"});
+  JsonReader r(j, where);
+  r.check_keys({"motor", "belt"});
   DriveAxisParams p = base;
-  if (auto m = detail::sub(j, where, "motor"))
-    p.motor = StepperParams::from_json(*m, detail::key_path(where, "motor"), base.motor);
-  if (auto b = detail::sub(j, where, "belt"))
-    p.belt = BeltAxisParams::from_json(*b, detail::key_path(where, "belt"), base.belt);
+  if (auto m = r.sub("motor")) p.motor = StepperParams::from_json(m->json(), m->where(), base.motor);
+  if (auto b = r.sub("belt")) p.belt = BeltAxisParams::from_json(b->json(), b->where(), base.belt);
   return p;
 }
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
@@ -13,19 +13,20 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 }
 
 ClawDesign ClawDesign::from_json(const nlohmann::json& j, const std::string& where) {
-  detail::check_keys(j, where, {"pivot_distance_mm", "closed_gap_mm", "stroke_mm", "margin_mm", "plate_gap_mm",
+  JsonReader r(j, where);
+  r.check_keys({"pivot_distance_mm", "closed_gap_mm", "stroke_mm", "margin_mm", "plate_gap_mm",
                                 "needle_length_mm", "hole_distance_mm", "needle_diameter_mm"});
   ClawDesign d;
-  detail::read(j, where, "pivot_distance_mm", d.pivot_distance_mm, 1.0, 1000.0);
-  detail::read(j, where, "closed_gap_mm", d.closed_gap_mm, 0.0, 1000.0);
-  detail::read(j, where, "stroke_mm", d.stroke_mm, 1.0, 1000.0);
-  detail::read(j, where, "margin_mm", d.margin_mm, 0.0, 1000.0);
-  detail::read(j, where, "plate_gap_mm", d.plate_gap_mm, 1.0, 1000.0);
-  detail::read(j, where, "needle_length_mm", d.needle_length_mm, 1.0, 1000.0);
-  detail::read(j, where, "hole_distance_mm", d.hole_distance_mm, 0.0, 1000.0);
-  detail::read(j, where, "needle_diameter_mm", d.needle_diameter_mm, 0.1, 100.0);
+  r.read("pivot_distance_mm", d.pivot_distance_mm, 1.0, 1000.0);
+  r.read("closed_gap_mm", d.closed_gap_mm, 0.0, 1000.0);
+  r.read("stroke_mm", d.stroke_mm, 1.0, 1000.0);
+  r.read("margin_mm", d.margin_mm, 0.0, 1000.0);
+  r.read("plate_gap_mm", d.plate_gap_mm, 1.0, 1000.0);
+  r.read("needle_length_mm", d.needle_length_mm, 1.0, 1000.0);
+  r.read("hole_distance_mm", d.hole_distance_mm, 0.0, 1000.0);
+  r.read("needle_diameter_mm", d.needle_diameter_mm, 0.1, 100.0);
   if (d.hole_distance_mm >= d.pivot_distance_mm)
-    throw hal::ConfigError(detail::key_path(where, "hole_distance_mm") + ": expected < pivot_distance_mm");
+    r.fail("hole_distance_mm", "expected < pivot_distance_mm");
   return d;
 }
 
@@ -93,7 +94,7 @@ Table3Row table3(int depth_mm) {
   static constexpr double ramp[] = {0.168, 0.171, 0.175, 0.179, 0.182, 0.186, 0.189, 0.193, 0.196, 0.200};
   static constexpr double clamp[] = {0.071, 0.075, 0.079, 0.082, 0.086, 0.089, 0.093, 0.096, 0.100, 0.104};
   if (depth_mm < 27 || depth_mm > 36)
-    throw hal::ConfigError("seed 000 Table 3: insertion depth expected 27..36 mm, got " + std::to_string(depth_mm));
+    throw rowfeed::ConfigError("seed 000 Table 3: insertion depth expected 27..36 mm, got " + std::to_string(depth_mm));
   const auto i = static_cast<std::size_t>(depth_mm - 27);
   Table3Row r;
   r.depth_mm = depth_mm;

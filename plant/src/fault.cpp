@@ -3,7 +3,7 @@
 #include <charconv>
 #include <cmath>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 namespace rowfeed::plant {
 
@@ -23,7 +23,7 @@ FaultKind fault_kind_from_string(std::string_view name, const std::string& where
   for (auto k : {FaultKind::stuck_on, FaultKind::stuck_off, FaultKind::broken_wire, FaultKind::jammed,
                  FaultKind::slow})
     if (name == to_string(k)) return k;
-  throw hal::ConfigError(where + ": unknown fault kind '" + std::string(name) +
+  throw rowfeed::ConfigError(where + ": unknown fault kind '" + std::string(name) +
                          "' (expected stuck_on, stuck_off, broken_wire, jammed or slow)");
 }
 
@@ -31,7 +31,7 @@ FaultSpec FaultSpec::parse(std::string_view text) {
   const std::string where = "fault '" + std::string(text) + "'";
   auto colon = text.find(':');
   if (colon == std::string_view::npos || colon == 0)
-    throw hal::ConfigError(where + ": expected NAME:KIND[@T], e.g. h_home:stuck_off or rod:slow@2.5");
+    throw rowfeed::ConfigError(where + ": expected NAME:KIND[@T], e.g. h_home:stuck_off or rod:slow@2.5");
   FaultSpec f;
   f.target = std::string(text.substr(0, colon));
   auto rest = text.substr(colon + 1);
@@ -42,7 +42,7 @@ FaultSpec FaultSpec::parse(std::string_view text) {
     double t = 0.0;
     auto [ptr, ec] = std::from_chars(num.data(), num.data() + num.size(), t);
     if (ec != std::errc() || ptr != num.data() + num.size() || num.empty() || !std::isfinite(t) || t < 0.0)
-      throw hal::ConfigError(where + ": expected a time in s >= 0 after '@', got '" + std::string(num) + "'");
+      throw rowfeed::ConfigError(where + ": expected a time in s >= 0 after '@', got '" + std::string(num) + "'");
     f.at_s = t;
   }
   return f;

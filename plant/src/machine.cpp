@@ -4,7 +4,7 @@
 #include <array>
 #include <string_view>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
@@ -83,26 +83,25 @@ MachineParams::MachineParams() {
 }
 
 MachineParams Machine::params_from_json(const nlohmann::json& j, const std::string& where) {
-  detail::check_keys(j, where, {"horizontal", "vertical", "spread", "rod", "claw", "tray_changer", "cups",
+  JsonReader r(j, where);
+  r.check_keys({"horizontal", "vertical", "spread", "rod", "claw", "tray_changer", "cups",
                                 "first_row_x_mm", "raised_tip_height_mm", "pot_noise_mm", "sensors"});
   MachineParams p;
-  auto path = [&](std::string_view k) { return detail::key_path(where, k); };
-  if (auto s = detail::sub(j, where, "horizontal")) p.horizontal = DriveAxisParams::from_json(*s, path("horizontal"), p.horizontal);
-  if (auto s = detail::sub(j, where, "vertical")) p.vertical = DriveAxisParams::from_json(*s, path("vertical"), p.vertical);
-  if (auto s = detail::sub(j, where, "spread")) p.spread = SpreadParams::from_json(*s, path("spread"));
-  if (auto s = detail::sub(j, where, "rod")) p.rod = PushRodParams::from_json(*s, path("rod"));
-  if (auto s = detail::sub(j, where, "claw")) p.claw = ClawDesign::from_json(*s, path("claw"));
-  if (auto s = detail::sub(j, where, "tray_changer")) p.tray_changer = TrayChangerParams::from_json(*s, path("tray_changer"));
-  if (auto s = detail::sub(j, where, "cups")) p.cups = CupParams::from_json(*s, path("cups"));
-  detail::read(j, where, "first_row_x_mm", p.first_row_x_mm, 0.0, 5000.0);
-  detail::read(j, where, "raised_tip_height_mm", p.raised_tip_height_mm, 0.0, 1000.0);
-  detail::read(j, where, "pot_noise_mm", p.pot_noise_mm, 0.0, 10.0);
-  if (auto s = detail::sub(j, where, "sensors")) {
-    const std::string sw = path("sensors");
-    detail::check_keys(*s, sw, {"h_home", "h_end", "v_home", "v_low", "rod_retracted", "rod_extended",
+  if (auto s = r.sub("horizontal")) p.horizontal = DriveAxisParams::from_json(s->json(), s->where(), p.horizontal);
+  if (auto s = r.sub("vertical")) p.vertical = DriveAxisParams::from_json(s->json(), s->where(), p.vertical);
+  if (auto s = r.sub("spread")) p.spread = SpreadParams::from_json(s->json(), s->where());
+  if (auto s = r.sub("rod")) p.rod = PushRodParams::from_json(s->json(), s->where());
+  if (auto s = r.sub("claw")) p.claw = ClawDesign::from_json(s->json(), s->where());
+  if (auto s = r.sub("tray_changer")) p.tray_changer = TrayChangerParams::from_json(s->json(), s->where());
+  if (auto s = r.sub("cups")) p.cups = CupParams::from_json(s->json(), s->where());
+  r.read("first_row_x_mm", p.first_row_x_mm, 0.0, 5000.0);
+  r.read("raised_tip_height_mm", p.raised_tip_height_mm, 0.0, 1000.0);
+  r.read("pot_noise_mm", p.pot_noise_mm, 0.0, 10.0);
+  if (auto s = r.sub("sensors")) {
+    s->check_keys({"h_home", "h_end", "v_home", "v_low", "rod_retracted", "rod_extended",
                                 "spread_gathered", "spread_open", "tray_present", "tray_indexed"});
     auto one = [&](std::string_view name, SwitchParams& out) {
-      if (auto e = detail::sub(*s, sw, name)) out = SwitchParams::from_json(*e, detail::key_path(sw, name), out);
+      if (auto e = s->sub(name)) out = SwitchParams::from_json(e->json(), e->where(), out);
     };
     one("h_home", p.h_home);
     one("h_end", p.h_end);
@@ -221,13 +220,13 @@ void Machine::inject(const FaultSpec& f) {
   if (!target) {
     std::string names;
     for (const auto& t : kTargets) names += (names.empty() ? "" : ", ") + std::string(t.name);
-    throw hal::ConfigError(where + ": unknown target '" + f.target + "' (expected one of: " + names + ")");
+    throw rowfeed::ConfigError(where + ": unknown target '" + f.target + "' (expected one of: " + names + ")");
   }
   if (f.kind == FaultKind::none || std::find(target->kinds.begin(), target->kinds.end(), f.kind) == target->kinds.end()) {
     std::string kinds;
     for (auto k : target->kinds)
       if (k != FaultKind::none) kinds += (kinds.empty() ? "" : ", ") + std::string(to_string(k));
-    throw hal::ConfigError(where + ": target '" + f.target + "' takes " + kinds);
+    throw rowfeed::ConfigError(where + ": target '" + f.target + "' takes " + kinds);
   }
   const ActiveFault a{f.kind, f.at_s};
   const std::string& n = f.target;

@@ -2,20 +2,21 @@
 
 #include <algorithm>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
 PushRodParams PushRodParams::from_json(const nlohmann::json& j, const std::string& where) {
-  detail::check_keys(j, where, {"stroke_mm", "no_load_speed_mm_s", "time_constant_s", "brake_time_constant_s",
+  JsonReader r(j, where);
+  r.check_keys({"stroke_mm", "no_load_speed_mm_s", "time_constant_s", "brake_time_constant_s",
                                 "stall_force_n", "slow_factor"});
   PushRodParams p;
-  detail::read(j, where, "stroke_mm", p.stroke_mm, 1.0, 1000.0);
-  detail::read(j, where, "no_load_speed_mm_s", p.no_load_speed_mm_s, 1e-3, 1e4);
-  detail::read(j, where, "time_constant_s", p.time_constant_s, 1e-5, 10.0);
-  detail::read(j, where, "brake_time_constant_s", p.brake_time_constant_s, 1e-5, 10.0);
-  detail::read(j, where, "stall_force_n", p.stall_force_n, 1e-3, 1e6);
-  detail::read(j, where, "slow_factor", p.slow_factor, 0.0, 1.0);
+  r.read("stroke_mm", p.stroke_mm, 1.0, 1000.0);
+  r.read("no_load_speed_mm_s", p.no_load_speed_mm_s, 1e-3, 1e4);
+  r.read("time_constant_s", p.time_constant_s, 1e-5, 10.0);
+  r.read("brake_time_constant_s", p.brake_time_constant_s, 1e-5, 10.0);
+  r.read("stall_force_n", p.stall_force_n, 1e-3, 1e6);
+  r.read("slow_factor", p.slow_factor, 0.0, 1.0);
   return p;
 }
 

@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
@@ -28,8 +28,8 @@ const char* to_string(Fate f) {
 }
 
 DropParams DropParams::from_json(const nlohmann::json& j, const std::string& where) {
-  detail::check_keys(j, where,
-                     {"swing_length_mm", "grip_frequency_hz", "damping_ratio", "plug_mass_g", "plug_entry_width_mm",
+  JsonReader r(j, where);
+  r.check_keys({"swing_length_mm", "grip_frequency_hz", "damping_ratio", "plug_mass_g", "plug_entry_width_mm",
                       "foliage_span_per_height", "leaf_stiffness_n_per_mm", "release_fraction",
                       "release_scatter_per_mm"});
   DropParams p;
@@ -42,8 +42,8 @@ DropParams DropParams::from_json(const nlohmann::json& j, const std::string& whe
                             {"leaf_stiffness_n_per_mm", &p.leaf_stiffness_n_per_mm},
                             {"release_fraction", &p.release_fraction},
                             {"release_scatter_per_mm", &p.release_scatter_per_mm}})
-    detail::read(j, where, key, *field, 0.0);
-  if (p.swing_length_mm <= 0) throw hal::ConfigError(where + ".swing_length_mm: must be > 0");
+    r.read(key, *field, 0.0);
+  if (p.swing_length_mm <= 0) r.fail("swing_length_mm", "must be > 0");
   return p;
 }
 

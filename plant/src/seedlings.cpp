@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
@@ -32,20 +32,20 @@ std::uint64_t Random::derive(std::uint64_t seed, std::uint64_t i) {
 }
 
 SeedlingPopulation SeedlingPopulation::from_json(const nlohmann::json& j, const std::string& where) {
-  detail::check_keys(j, where,
-                     {"empty_fraction", "moisture_mean_pct", "moisture_sd_pct", "height_mean_mm", "height_sd_mm",
+  JsonReader r(j, where);
+  r.check_keys({"empty_fraction", "moisture_mean_pct", "moisture_sd_pct", "height_mean_mm", "height_sd_mm",
                       "root_binding_sd", "poor_root_fraction", "poor_root_min", "poor_root_max", "offset_sd_mm"});
   SeedlingPopulation p;
-  detail::read(j, where, "empty_fraction", p.empty_fraction, 0, 1);
-  detail::read(j, where, "moisture_mean_pct", p.moisture_mean_pct, 5, 90);
-  detail::read(j, where, "moisture_sd_pct", p.moisture_sd_pct, 0, 30);
-  detail::read(j, where, "height_mean_mm", p.height_mean_mm, 5, 200);
-  detail::read(j, where, "height_sd_mm", p.height_sd_mm, 0, 50);
-  detail::read(j, where, "root_binding_sd", p.root_binding_sd, 0, 1);
-  detail::read(j, where, "poor_root_fraction", p.poor_root_fraction, 0, 1);
-  detail::read(j, where, "poor_root_min", p.poor_root_min, 0, 2);
-  detail::read(j, where, "poor_root_max", p.poor_root_max, 0, 2);
-  detail::read(j, where, "offset_sd_mm", p.offset_sd_mm, 0, 20);
+  r.read("empty_fraction", p.empty_fraction, 0, 1);
+  r.read("moisture_mean_pct", p.moisture_mean_pct, 5, 90);
+  r.read("moisture_sd_pct", p.moisture_sd_pct, 0, 30);
+  r.read("height_mean_mm", p.height_mean_mm, 5, 200);
+  r.read("height_sd_mm", p.height_sd_mm, 0, 50);
+  r.read("root_binding_sd", p.root_binding_sd, 0, 1);
+  r.read("poor_root_fraction", p.poor_root_fraction, 0, 1);
+  r.read("poor_root_min", p.poor_root_min, 0, 2);
+  r.read("poor_root_max", p.poor_root_max, 0, 2);
+  r.read("offset_sd_mm", p.offset_sd_mm, 0, 20);
   return p;
 }
 

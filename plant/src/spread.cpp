@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
@@ -13,15 +13,15 @@ SpreadParams::SpreadParams() {
 }
 
 SpreadParams SpreadParams::from_json(const nlohmann::json& j, const std::string& where) {
-  detail::check_keys(j, where, {"cup_pitch_mm", "claw_mass_kg", "drive"});
+  JsonReader r(j, where);
+  r.check_keys({"cup_pitch_mm", "claw_mass_kg", "drive"});
   SpreadParams p;
-  detail::read(j, where, "cup_pitch_mm", p.cup_pitch_mm, 1.0, 1000.0);
-  detail::read(j, where, "claw_mass_kg", p.claw_mass_kg, 1e-3, 100.0);
-  if (auto d = detail::sub(j, where, "drive")) {
-    if (const auto* bj = detail::sub(*d, detail::key_path(where, "drive"), "belt"); bj && bj->contains("carriage_mass_kg"))
-      throw hal::ConfigError(detail::key_path(where, "drive.belt.carriage_mass_kg") +
-                             ": not settable for the spread (derived from claw_mass_kg and the claw count)");
-    p.drive = DriveAxisParams::from_json(*d, detail::key_path(where, "drive"), p.drive);
+  r.read("cup_pitch_mm", p.cup_pitch_mm, 1.0, 1000.0);
+  r.read("claw_mass_kg", p.claw_mass_kg, 1e-3, 100.0);
+  if (auto d = r.sub("drive")) {
+    if (auto b = d->sub("belt"); b && b->has("carriage_mass_kg"))
+      b->fail("carriage_mass_kg", "not settable for the spread (derived from claw_mass_kg and the claw count)");
+    p.drive = DriveAxisParams::from_json(d->json(), d->where(), p.drive);
   }
   return p;
 }

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
@@ -13,21 +13,22 @@ StepperParams StepperParams::from_json(const nlohmann::json& j, const std::strin
 }
 
 StepperParams StepperParams::from_json(const nlohmann::json& j, const std::string& where, const StepperParams& base) {
-  detail::check_keys(j, where, {"full_steps_per_rev", "microsteps", "holding_torque_n_m", "corner_speed_rpm",
+  JsonReader r(j, where);
+  r.check_keys({"full_steps_per_rev", "microsteps", "holding_torque_n_m", "corner_speed_rpm",
                                 "rotor_inertia_kg_m2", "electrical_damping_n_m_s", "bearing_damping_n_m_s",
                                 "detent_torque_n_m", "command_filter_s"});
   StepperParams p = base;
-  detail::read(j, where, "full_steps_per_rev", p.full_steps_per_rev, 4, 100000);
+  r.read("full_steps_per_rev", p.full_steps_per_rev, 4, 100000);
   if (p.full_steps_per_rev % 4 != 0)
-    throw hal::ConfigError(detail::key_path(where, "full_steps_per_rev") + ": expected a multiple of 4 (2-phase motor)");
-  detail::read(j, where, "microsteps", p.microsteps, 1, 256);
-  detail::read(j, where, "holding_torque_n_m", p.holding_torque_n_m, 1e-6, 1e3);
-  detail::read(j, where, "corner_speed_rpm", p.corner_speed_rpm, 1e-3, 1e5);
-  detail::read(j, where, "rotor_inertia_kg_m2", p.rotor_inertia_kg_m2, 1e-9, 10.0);
-  detail::read(j, where, "electrical_damping_n_m_s", p.electrical_damping_n_m_s, 0.0, 100.0);
-  detail::read(j, where, "bearing_damping_n_m_s", p.bearing_damping_n_m_s, 0.0, 100.0);
-  detail::read(j, where, "detent_torque_n_m", p.detent_torque_n_m, 0.0, 100.0);
-  detail::read(j, where, "command_filter_s", p.command_filter_s, 1e-6, 1.0);
+    r.fail("full_steps_per_rev", "expected a multiple of 4 (2-phase motor)");
+  r.read("microsteps", p.microsteps, 1, 256);
+  r.read("holding_torque_n_m", p.holding_torque_n_m, 1e-6, 1e3);
+  r.read("corner_speed_rpm", p.corner_speed_rpm, 1e-3, 1e5);
+  r.read("rotor_inertia_kg_m2", p.rotor_inertia_kg_m2, 1e-9, 10.0);
+  r.read("electrical_damping_n_m_s", p.electrical_damping_n_m_s, 0.0, 100.0);
+  r.read("bearing_damping_n_m_s", p.bearing_damping_n_m_s, 0.0, 100.0);
+  r.read("detent_torque_n_m", p.detent_torque_n_m, 0.0, 100.0);
+  r.read("command_filter_s", p.command_filter_s, 1e-6, 1.0);
   return p;
 }
 

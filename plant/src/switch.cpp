@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
@@ -22,19 +22,16 @@ SwitchParams SwitchParams::from_json(const nlohmann::json& j, const std::string&
 }
 
 SwitchParams SwitchParams::from_json(const nlohmann::json& j, const std::string& where, const SwitchParams& base) {
-  detail::check_keys(j, where, {"actuation_mm", "closes", "hysteresis_mm", "normally_closed",
+  JsonReader r(j, where);
+  r.check_keys({"actuation_mm", "closes", "hysteresis_mm", "normally_closed",
                                 "bounce_toggles", "bounce_time_s"});
   SwitchParams p = base;
-  detail::read(j, where, "actuation_mm", p.actuation_mm);
-  if (auto it = j.find("closes"); it != j.end()) {
-    if (it->is_string() && *it == "at_or_below") p.closes = Closes::at_or_below;
-    else if (it->is_string() && *it == "at_or_above") p.closes = Closes::at_or_above;
-    else throw hal::ConfigError(detail::key_path(where, "closes") + ": expected \"at_or_below\" or \"at_or_above\"");
-  }
-  detail::read(j, where, "hysteresis_mm", p.hysteresis_mm, 0.0, 1000.0);
-  detail::read(j, where, "normally_closed", p.normally_closed);
-  detail::read(j, where, "bounce_toggles", p.bounce_toggles, 0, Switch::kMaxToggles);
-  detail::read(j, where, "bounce_time_s", p.bounce_time_s, 0.0, 1.0);
+  r.read("actuation_mm", p.actuation_mm);
+  r.read("closes", p.closes, {{"at_or_below", Closes::at_or_below}, {"at_or_above", Closes::at_or_above}});
+  r.read("hysteresis_mm", p.hysteresis_mm, 0.0, 1000.0);
+  r.read("normally_closed", p.normally_closed);
+  r.read("bounce_toggles", p.bounce_toggles, 0, Switch::kMaxToggles);
+  r.read("bounce_time_s", p.bounce_time_s, 0.0, 1.0);
   return p;
 }
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
@@ -15,7 +15,7 @@ TrayLayout tray_layout(int cells) {
     case 105: t.columns = 7; t.rows = 15; t.column_pitch_mm = 37.0; break;
     case 128: t.columns = 8; t.rows = 16; t.column_pitch_mm = 32.0; break;
     default:
-      throw hal::ConfigError("tray_cells: expected 72, 105 or 128, got " + std::to_string(cells));
+      throw rowfeed::ConfigError("tray_cells: expected 72, 105 or 128, got " + std::to_string(cells));
   }
   t.row_pitch_mm = t.length_mm / t.rows;
   if (cells == 72) {
@@ -42,21 +42,23 @@ CellPosition Tray::cell(int row, int column, double first_row_x_mm, double offse
 }
 
 CupParams CupParams::from_json(const nlohmann::json& j, const std::string& where) {
-  detail::check_keys(j, where, {"mouth_diameter_mm", "mouth_z_mm"});
+  JsonReader r(j, where);
+  r.check_keys({"mouth_diameter_mm", "mouth_z_mm"});
   CupParams p;
-  detail::read(j, where, "mouth_diameter_mm", p.mouth_diameter_mm, 1.0, 1000.0);
-  detail::read(j, where, "mouth_z_mm", p.mouth_z_mm, -1000.0, 1000.0);
+  r.read("mouth_diameter_mm", p.mouth_diameter_mm, 1.0, 1000.0);
+  r.read("mouth_z_mm", p.mouth_z_mm, -1000.0, 1000.0);
   return p;
 }
 
 TrayChangerParams TrayChangerParams::from_json(const nlohmann::json& j, const std::string& where) {
-  detail::check_keys(j, where, {"speed_mm_s", "gap_mm", "present_point_mm", "indexed_window_mm", "slow_factor"});
+  JsonReader r(j, where);
+  r.check_keys({"speed_mm_s", "gap_mm", "present_point_mm", "indexed_window_mm", "slow_factor"});
   TrayChangerParams p;
-  detail::read(j, where, "speed_mm_s", p.speed_mm_s, 1e-3, 1e4);
-  detail::read(j, where, "gap_mm", p.gap_mm, 0.0, 1e4);
-  detail::read(j, where, "present_point_mm", p.present_point_mm, -1e4, 1e4);
-  detail::read(j, where, "indexed_window_mm", p.indexed_window_mm, 0.0, 100.0);
-  detail::read(j, where, "slow_factor", p.slow_factor, 0.0, 1.0);
+  r.read("speed_mm_s", p.speed_mm_s, 1e-3, 1e4);
+  r.read("gap_mm", p.gap_mm, 0.0, 1e4);
+  r.read("present_point_mm", p.present_point_mm, -1e4, 1e4);
+  r.read("indexed_window_mm", p.indexed_window_mm, 0.0, 100.0);
+  r.read("slow_factor", p.slow_factor, 0.0, 1.0);
   return p;
 }
 

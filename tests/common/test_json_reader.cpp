@@ -80,7 +80,8 @@ TEST_CASE("json reader: values are checked for type, range and finiteness", "[co
   CHECK_THROWS_WITH(r.read_positive("g", v, "Hz"), "m.json: g: expected a number > 0 (Hz), got -4");
   CHECK_THROWS_WITH(r.sub("f"), "m.json: f: expected an object, got 3");
   CHECK_THROWS_WITH(r.array("f"), "m.json: f: expected an array, got 3");
-  CHECK_THROWS_WITH(JsonReader(json::array(), "top.json"), "top.json: expected an object, got []");
+  const json not_an_object = json::array();
+  CHECK_THROWS_WITH(JsonReader(not_an_object, "top.json"), "top.json: expected an object, got []");
 }
 
 TEST_CASE("json reader: nested paths and required keys", "[common]") {

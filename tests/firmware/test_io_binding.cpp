@@ -2,7 +2,7 @@
 
 #include "fakes.hpp"
 #include "firmware/io_binding.hpp"
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 using namespace rowfeed;
 using namespace rowfeed::firmware;
@@ -26,7 +26,7 @@ TEST_CASE("io binding: a symbol or axis the backend lacks is named", "[io]") {
   try {
     IoBinding io(rig.backend, img, {"horizontal", "spread"});
     FAIL("no throw");
-  } catch (const hal::ConfigError& e) {
+  } catch (const rowfeed::ConfigError& e) {
     CHECK_THAT(e.what(), Catch::Contains("I_START") && Catch::Contains("I1.2") &&
                              Catch::Contains("AQ_VALVE_PCT") && Catch::Contains("spread"));
     CHECK_THAT(e.what(), !Catch::Contains("horizontal"));
@@ -128,7 +128,7 @@ TEST_CASE("io binding: axes and backend reset", "[io]") {
   ProcessImage img(rig.table);
   IoBinding io(rig.backend, img, {"vertical"});
   CHECK_THROWS_WITH(io.axis("horizontal"), Catch::Contains("horizontal") && Catch::Contains("vertical"));
-  CHECK_THROWS_AS(io.set_stop_decel(0.0), hal::ConfigError);
+  CHECK_THROWS_AS(io.set_stop_decel(0.0), rowfeed::ConfigError);
   CHECK(io.axis_names() == std::vector<std::string>{"vertical"});
 
   CHECK(io.reset_backend().ok());

@@ -4,7 +4,7 @@
 
 #include "fakes.hpp"
 #include "firmware/process_image.hpp"
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 using namespace rowfeed;
 using firmware::ProcessImage;
@@ -107,13 +107,13 @@ TEST_CASE("process image: numbers by width and by type", "[image]") {
 
 TEST_CASE("process image: addresses outside an area are refused", "[image]") {
   ProcessImage img(firmware::test::test_symbols());
-  CHECK_THROWS_AS(img.get_bit(addr("I64.0")), hal::ConfigError);
-  CHECK_THROWS_AS(img.set_word(addr("MW63"), 1), hal::ConfigError);  // MB63 ok, MB64 not
+  CHECK_THROWS_AS(img.get_bit(addr("I64.0")), rowfeed::ConfigError);
+  CHECK_THROWS_AS(img.set_word(addr("MW63"), 1), rowfeed::ConfigError);  // MB63 ok, MB64 not
   CHECK_NOTHROW(img.set_word(addr("MW62"), 1));
   try {
     img.get_dword(addr("VD202"));
     FAIL("no throw");
-  } catch (const hal::ConfigError& e) {
+  } catch (const rowfeed::ConfigError& e) {
     CHECK_THAT(e.what(), Catch::Contains("VD202") && Catch::Contains("204 bytes"));
   }
 }
@@ -145,11 +145,11 @@ TEST_CASE("process image: references by symbol name", "[image]") {
   try {
     img.bit("I_STRAT");
     FAIL("no throw");
-  } catch (const hal::ConfigError& e) {
+  } catch (const rowfeed::ConfigError& e) {
     CHECK_THAT(e.what(), Catch::Contains("I_STRAT") && Catch::Contains("I_START"));
   }
-  CHECK_THROWS_AS(img.bit("AI_ROD_MM"), hal::ConfigError);  // a REAL is not a bit
-  CHECK_THROWS_AS(img.real("I_START"), hal::ConfigError);   // a BOOL is not a number
+  CHECK_THROWS_AS(img.bit("AI_ROD_MM"), rowfeed::ConfigError);  // a REAL is not a bit
+  CHECK_THROWS_AS(img.real("I_START"), rowfeed::ConfigError);   // a BOOL is not a number
 }
 
 TEST_CASE("process image: a forced bit wins over HAL and program writes", "[image][force]") {
@@ -225,6 +225,6 @@ TEST_CASE("process image: forcing words and REALs", "[image][force]") {
     CHECK(img.get_byte(addr("MB5")) == 0x00);
     CHECK(img.get_byte(addr("VB3")) == 0x02);
   }
-  CHECK_THROWS_AS(img.force("NO_SUCH", 1.0), hal::ConfigError);
-  CHECK_THROWS_AS(img.force(addr("M64.0"), 1.0), hal::ConfigError);
+  CHECK_THROWS_AS(img.force("NO_SUCH", 1.0), rowfeed::ConfigError);
+  CHECK_THROWS_AS(img.force(addr("M64.0"), 1.0), rowfeed::ConfigError);
 }

@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "firmware/step_chain.hpp"
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 using namespace rowfeed;
 using namespace rowfeed::firmware;
@@ -241,12 +241,12 @@ TEST_CASE("step chain: reset and jump run exit and entry at the next update", "[
 TEST_CASE("step chain: configuration errors", "[chain]") {
   StepChain c("bad");
   const int a = c.add_step("A");
-  CHECK_THROWS_AS(c.add_step("A"), hal::ConfigError);
-  CHECK_THROWS_AS(c.add_transition(a, 7, {}), hal::ConfigError);
-  CHECK_THROWS_AS(c.add_transition(a, a, {Term{"empty", {}}}), hal::ConfigError);
-  CHECK_THROWS_AS(c.jump(-1), hal::ConfigError);
-  CHECK_THROWS_AS(c.add_step("B", {}, -1ms), hal::ConfigError);
+  CHECK_THROWS_AS(c.add_step("A"), rowfeed::ConfigError);
+  CHECK_THROWS_AS(c.add_transition(a, 7, {}), rowfeed::ConfigError);
+  CHECK_THROWS_AS(c.add_transition(a, a, {Term{"empty", {}}}), rowfeed::ConfigError);
+  CHECK_THROWS_AS(c.jump(-1), rowfeed::ConfigError);
+  CHECK_THROWS_AS(c.add_step("B", {}, -1ms), rowfeed::ConfigError);
   StepChain empty("empty");
   AlarmList alarms;
-  CHECK_THROWS_AS(empty.update(0ms, 1ms, alarms), hal::ConfigError);
+  CHECK_THROWS_AS(empty.update(0ms, 1ms, alarms), rowfeed::ConfigError);
 }

@@ -4,7 +4,7 @@
 
 #include "fakes.hpp"
 #include "firmware/task.hpp"
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 using namespace rowfeed;
 using namespace rowfeed::firmware;
@@ -244,9 +244,9 @@ TEST_CASE("task: run_until stops on its condition or at max_time", "[task]") {
 TEST_CASE("task: configuration is checked", "[task]") {
   TaskConfig cfg;
   cfg.period = 0ms;
-  CHECK_THROWS_AS(Rig(cfg), hal::ConfigError);
+  CHECK_THROWS_AS(Rig(cfg), rowfeed::ConfigError);
   cfg.period = 1ms;
   cfg.watchdog = 0ms;
-  CHECK_THROWS_AS(Rig(cfg), hal::ConfigError);
+  CHECK_THROWS_AS(Rig(cfg), rowfeed::ConfigError);
   CHECK(TaskConfig{}.watchdog == 150ms);
 }

@@ -9,12 +9,14 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "hal/sim/backdoor.hpp"
 #include "hal/sim/sim_backend.hpp"
 #include "hal/sim/sim_clock.hpp"
 #include "hal/symbol_table.hpp"
 
+using rowfeed::ConfigError;
+using rowfeed::load_json_file;
 using namespace rowfeed::hal;
 using namespace rowfeed::hal::sim;
 using namespace std::chrono_literals;
@@ -142,7 +144,8 @@ TEST_CASE("init refuses a bad map and names the key", "[sim][backend]") {
     CHECK_THAT(init_error(cfg), Contains("axes.vertical.reference"));
     cfg = sim_config();
     cfg["axes"]["spread"]["max_sped_mm_s"] = 3;
-    CHECK_THAT(init_error(cfg), Contains("axes.spread.max_sped_mm_s"));
+    CHECK_THAT(init_error(cfg), Contains("sim config: axes.spread.max_sped_mm_s: unknown key 'max_sped_mm_s' "
+                                         "(did you mean 'max_speed_mm_s'?)"));
     cfg = sim_config();
     cfg["axes"]["spread"]["max_accel_mm_s2"] = -1;
     CHECK_THAT(init_error(cfg), Contains("axes.spread.max_accel_mm_s2"));
@@ -154,7 +157,13 @@ TEST_CASE("init refuses a bad map and names the key", "[sim][backend]") {
   SECTION("unknown top-level key") {
     auto cfg = sim_config();
     cfg["imputs"] = nlohmann::json::object();
-    CHECK_THAT(init_error(cfg), Contains("imputs"));
+    CHECK_THAT(init_error(cfg), Contains("sim config: imputs: unknown key 'imputs' (did you mean 'inputs'?)"));
+    // '_' keys are notes, at the top, in a section and in an axis.
+    cfg = sim_config();
+    cfg["_comment"] = "x";
+    cfg["inputs"]["_note"] = "y";
+    cfg["axes"]["spread"]["_why"] = "z";
+    CHECK(make(cfg)->init().state == State::inactive);
   }
   SECTION("a failed init cannot be activated or deactivated into service") {
     auto cfg = sim_config();

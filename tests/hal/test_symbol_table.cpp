@@ -3,10 +3,12 @@
 #include <nlohmann/json.hpp>
 
 #include "hal/address.hpp"
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "hal/symbol_table.hpp"
 
 using namespace rowfeed::hal;
+using rowfeed::ConfigError;
+using rowfeed::load_json_file;
 
 TEST_CASE("S7 addresses parse and print canonically", "[hal][address]") {
   auto a = parse_address("I0.3");
@@ -50,9 +52,16 @@ TEST_CASE("symbol table errors name the entry and the key", "[hal][symbols]") {
   REQUIRE_THROWS_WITH(SymbolTable::from_json(j, "t.json"),
                       Catch::Contains("symbols[0] (W)") && Catch::Contains("does not fit"));
   j = nlohmann::json::parse(R"({"symbols":[{"name":"W","type":"BOOL"}]})");
-  REQUIRE_THROWS_WITH(SymbolTable::from_json(j, "t.json"), Catch::Contains("missing key \"address\""));
+  REQUIRE_THROWS_WITH(SymbolTable::from_json(j, "t.json"), Catch::Contains("symbols[0] (W).address: missing"));
   j = nlohmann::json::parse(R"({"symbols":[{"name":"W","address":"I0.1","type":"BOOL","safe":true}]})");
   REQUIRE_THROWS_WITH(SymbolTable::from_json(j, "t.json"), Catch::Contains("only for outputs"));
+  // Unknown keys are refused, named with the nearest known one; '_' keys are notes.
+  j = nlohmann::json::parse(R"({"_about": "x", "symbols":[{"name":"W","address":"I0.1","type":"BOOL","_why":"y",
+                                 "filter":6.4}]})");
+  REQUIRE_THROWS_WITH(SymbolTable::from_json(j, "t.json"),
+                      Catch::Contains("t.json: symbols[0] (W).filter: unknown key 'filter' (did you mean 'filter_ms'?)"));
+  j = nlohmann::json::parse(R"({"_about": "x", "symbol":[]})");
+  REQUIRE_THROWS_WITH(SymbolTable::from_json(j, "t.json"), Catch::Contains("t.json: symbols: missing"));
 }
 
 TEST_CASE("unknown names get the nearest ones", "[hal][symbols]") {

@@ -12,7 +12,7 @@
 #include <modbus/modbus.h>
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "hal/modbus_tcp/modbus_backend.hpp"
 #include "plant_server.hpp"
 
@@ -22,7 +22,7 @@ using namespace rowfeed::hal::modbus_tcp;
 namespace {
 const std::string kConfig = std::string(ROWFEED_SOURCE_DIR) + "/config";
 
-nlohmann::json base_map() { return hal::load_json_file(kConfig + "/io_map.json"); }
+nlohmann::json base_map() { return rowfeed::load_json_file(kConfig + "/io_map.json"); }
 
 // A port the kernel has just handed out on loopback (free now; nobody else asks for it).
 int free_port() {
@@ -99,6 +99,13 @@ TEST_CASE("the I/O map refuses bad entries and names the key", "[io_map]") {
   j["axes"]["vertical"]["command"]["address"] = 10;  // overlaps horizontal's 36-register block
   CHECK_THROWS_WITH(IoMap::from_json(j, "m"), Catch::Contains("axes."));
   j = base_map();
+  j["axes"]["vertical"]["comand"] = j["axes"]["vertical"]["command"];
+  CHECK_THROWS_WITH(IoMap::from_json(j, "m"),
+                    Catch::Contains("m: axes.vertical.comand: unknown key 'comand' (did you mean 'command'?)"));
+  j = base_map();
+  j["_note"] = "x";
+  j["digital_inputs"]["I_START"]["_why"] = "y";
+  CHECK_NOTHROW(IoMap::from_json(j, "m"));
   j["digital_inputs"].erase("I_START");
   const auto m = IoMap::from_json(j, "m");
   CHECK_THROWS_WITH(m.check_covers(hal::SymbolTable::load(kConfig + "/symbols.json"), "m"), Catch::Contains("I_START"));

@@ -1,6 +1,6 @@
 #include <catch2/catch.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "plant/claw.hpp"
 
 using namespace rowfeed::plant;
@@ -76,7 +76,7 @@ TEST_CASE("seed 000 Table 3 motion expressions", "[claw][seed000]") {
   CHECK(clamp_displacement_mm(0.296) == Approx(50.0));
   CHECK(table3(27).ramp_s == 0.168);
   CHECK(table3(36).stroke_mm == 56.0);
-  CHECK_THROWS_AS(table3(40), rowfeed::hal::ConfigError);
+  CHECK_THROWS_AS(table3(40), rowfeed::ConfigError);
   // the mean insertion speed: 54 mm in 0.193 s = 280 mm/s (seed 000 I_v)
   CHECK(54.0 / 0.193 == Approx(280.0).margin(0.5));
   CHECK(finger_tip_distance_mm(0.0) == kFingerTipOpenMm);

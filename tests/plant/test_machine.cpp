@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <string>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "plant/machine.hpp"
 #include "profile.hpp"
 
@@ -62,7 +62,7 @@ TEST_CASE("machine at start: home switches made, tray in place", "[machine]") {
   REQUIRE(s.claw_lateral_mm.size() == 6);
   CHECK(s.claw_lateral_mm[5] == Approx(5 * 43.0));
   CHECK(m.layout().cells == 72);
-  CHECK_THROWS_AS(Machine(Machine::Params{}, 100, 1, 1), rowfeed::hal::ConfigError);
+  CHECK_THROWS_AS(Machine(Machine::Params{}, 100, 1, 1), rowfeed::ConfigError);
 }
 
 TEST_CASE("scripted sequence: arm to row 3, down to C, grip, the cell is under claw 0", "[machine]") {
@@ -178,7 +178,7 @@ TEST_CASE("Machine::step does not allocate", "[machine]") {
 }
 
 TEST_CASE("config/machine.json loads and equals the defaults", "[machine][config]") {
-  const auto j = rowfeed::hal::load_json_file(std::string(ROWFEED_SOURCE_DIR) + "/config/machine.json");
+  const auto j = rowfeed::load_json_file(std::string(ROWFEED_SOURCE_DIR) + "/config/machine.json");
   const Machine::Params p = Machine::params_from_json(j, "machine.json");
   const Machine::Params d;
   CHECK(p.horizontal.belt.carriage_mass_kg == d.horizontal.belt.carriage_mass_kg);
@@ -199,14 +199,18 @@ TEST_CASE("config/machine.json loads and equals the defaults", "[machine][config
 TEST_CASE("bad machine config names the key", "[machine][config]") {
   using nlohmann::json;
   CHECK_THROWS_WITH(Machine::params_from_json(json{{"horizontal", {{"belt", {{"pulley_dia", 40}}}}}}, "m.json"),
-                    Catch::Contains("m.json.horizontal.belt.pulley_dia") && Catch::Contains("unknown key"));
+                    Catch::Contains("m.json: horizontal.belt.pulley_dia") && Catch::Contains("unknown key"));
   CHECK_THROWS_WITH(Machine::params_from_json(json{{"rod", {{"stroke_mm", "long"}}}}, "m.json"),
-                    Catch::Contains("m.json.rod.stroke_mm") && Catch::Contains("number"));
+                    Catch::Contains("m.json: rod.stroke_mm") && Catch::Contains("number"));
   CHECK_THROWS_WITH(Machine::params_from_json(json{{"sensors", {{"h_home", {{"closes", "sideways"}}}}}}, "m.json"),
-                    Catch::Contains("m.json.sensors.h_home.closes"));
+                    Catch::Contains("m.json: sensors.h_home.closes"));
   CHECK_THROWS_WITH(Machine::params_from_json(json{{"horizontal", {{"motor", {{"microsteps", 0}}}}}}, "m.json"),
-                    Catch::Contains("m.json.horizontal.motor.microsteps"));
-  CHECK_THROWS_AS(Machine::params_from_json(json::array(), "m.json"), rowfeed::hal::ConfigError);
+                    Catch::Contains("m.json: horizontal.motor.microsteps"));
+  CHECK_THROWS_AS(Machine::params_from_json(json::array(), "m.json"), rowfeed::ConfigError);
+  // Unknown keys are named with the nearest known one; '_' keys are notes.
+  CHECK_THROWS_WITH(Machine::params_from_json(json{{"rod", {{"stroke", 40}}}}, "m.json"),
+                    Catch::Contains("m.json: rod.stroke: unknown key 'stroke' (did you mean 'stroke_mm'?)"));
+  CHECK_NOTHROW(Machine::params_from_json(json{{"_note", "x"}, {"rod", {{"_source", "seed 001"}}}}, "m.json"));
   // a partial file keeps every other default
   auto p = Machine::params_from_json(json{{"vertical", {{"belt", {{"carriage_mass_kg", 2.5}}}}}}, "m.json");
   CHECK(p.vertical.belt.carriage_mass_kg == 2.5);

@@ -2,7 +2,7 @@
 
 #include <vector>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "plant/fault.hpp"
 #include "plant/switch.hpp"
 
@@ -123,10 +123,10 @@ TEST_CASE("FaultSpec parses NAME:KIND[@T]", "[switch][fault]") {
   CHECK(f.target == "rod");
   CHECK(f.kind == FaultKind::slow);
   CHECK(f.at_s == 2.5);
-  CHECK_THROWS_AS(FaultSpec::parse("rod"), rowfeed::hal::ConfigError);
-  CHECK_THROWS_AS(FaultSpec::parse("rod:melted"), rowfeed::hal::ConfigError);
-  CHECK_THROWS_AS(FaultSpec::parse("rod:slow@"), rowfeed::hal::ConfigError);
-  CHECK_THROWS_AS(FaultSpec::parse("rod:slow@-1"), rowfeed::hal::ConfigError);
+  CHECK_THROWS_AS(FaultSpec::parse("rod"), rowfeed::ConfigError);
+  CHECK_THROWS_AS(FaultSpec::parse("rod:melted"), rowfeed::ConfigError);
+  CHECK_THROWS_AS(FaultSpec::parse("rod:slow@"), rowfeed::ConfigError);
+  CHECK_THROWS_AS(FaultSpec::parse("rod:slow@-1"), rowfeed::ConfigError);
   CHECK_THROWS_WITH(FaultSpec::parse("rod:melted"), Catch::Contains("melted"));
 }
 

@@ -1,6 +1,6 @@
 #include <catch2/catch.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "plant/tray.hpp"
 
 using namespace rowfeed::plant;
@@ -35,7 +35,7 @@ TEST_CASE("tray layouts of SPEC §1", "[tray]") {
   CHECK(t128.columns * t128.column_pitch_mm <= 280.0);
   CHECK(t105.columns * t105.column_pitch_mm <= 280.0);
   CHECK(t72.columns * t72.column_pitch_mm <= 280.0);
-  CHECK_THROWS_AS(tray_layout(50), rowfeed::hal::ConfigError);
+  CHECK_THROWS_AS(tray_layout(50), rowfeed::ConfigError);
 }
 
 TEST_CASE("cell positions in machine coordinates", "[tray]") {

@@ -418,6 +418,10 @@ TEST_CASE("DEM params from JSON name the bad key") {
                     Catch::Contains("bond_tensil_pa") && Catch::Contains("unknown"));
   CHECK_THROWS_WITH(dem_params_from_json({{"particle", {{"poisson", "x"}}}}),
                     Catch::Contains("particle.poisson") && Catch::Contains("number"));
+  CHECK_THROWS_WITH(dem_params_from_json({{"particle", {{"poison", 0.3}}}}, "dem.json"),
+                    Catch::Contains("dem.json: particle.poison: unknown key 'poison' (did you mean 'poisson'?)"));
+  CHECK(dem_params_from_json({{"_source", "seed 000"}, {"particle", {{"_note", 1}, {"poisson", 0.3}}}}).particle.poisson ==
+        0.3);
 }
 
 TEST_CASE("config/dem_fast.json: a coarse plug whose roots' wall pull-off keeps the default's per area") {

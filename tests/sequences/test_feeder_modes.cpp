@@ -2,7 +2,7 @@
 // machine on the simulated clock.
 #include <catch2/catch.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "line.hpp"
 
 using rowfeed::test::Line;
@@ -186,16 +186,22 @@ TEST_CASE("jog works only in manual mode", "[feeder][modes]") {
 TEST_CASE("recipes are checked field by field", "[feeder][recipe]") {
   nlohmann::json j = nlohmann::json::parse(R"({"tray_cells": 72, "claws": 6, "insertion_depth_mm": 90})");
   REQUIRE_THROWS_WITH(sequences::Recipe::from_json(j, "r.json"),
-                      Catch::Contains("r.json.insertion_depth_mm") && Catch::Contains("outside"));
+                      Catch::Contains("r.json: insertion_depth_mm") && Catch::Contains("expected a number in [5, 60]"));
   j = nlohmann::json::parse(R"({"tray_cells": 73})");
   REQUIRE_THROWS_WITH(sequences::Recipe::from_json(j, "r.json"), Catch::Contains("72, 105 or 128"));
   j = nlohmann::json::parse(R"({"rate_per_mim": 20})");
-  REQUIRE_THROWS_WITH(sequences::Recipe::from_json(j, "r.json"), Catch::Contains("rate_per_mim: unknown field"));
+  REQUIRE_THROWS_WITH(sequences::Recipe::from_json(j, "r.json"), Catch::Contains("rate_per_mim: unknown key 'rate_per_mim' (did you mean 'rate_per_min'?)"));
   j = nlohmann::json::parse(R"({"insertion_depth_mm": 34, "clamp_start_mm": -18})");
   REQUIRE_THROWS_WITH(sequences::Recipe::from_json(j, "r.json"), Catch::Contains("50 mm"));
+  // '_' keys are notes, at the top and in a motion.
+  j = nlohmann::json::parse(R"({"_note": "as tray72", "horizontal": {"_why": "seed 001", "speed_mm_s": 900}})");
+  CHECK(sequences::Recipe::from_json(j, "r.json").horizontal.speed_mm_s == 900);
+  j = nlohmann::json::parse(R"({"vertical": {"sped_mm_s": 900}})");
+  REQUIRE_THROWS_WITH(sequences::Recipe::from_json(j, "r.json"),
+                      Catch::Contains("r.json: vertical.sped_mm_s: unknown key 'sped_mm_s' (did you mean 'speed_mm_s'?)"));
   j = nlohmann::json::parse(R"({"horizontal": {"speed_mm_s": "fast"}})");
   REQUIRE_THROWS_WITH(sequences::Recipe::from_json(j, "r.json"),
-                      Catch::Contains("r.json.horizontal.speed_mm_s: expected a number"));
+                      Catch::Contains("r.json: horizontal.speed_mm_s: expected a number"));
   // The shipped recipes load, and their geometry agrees with the plant's trays.
   for (int cells : {72, 105, 128}) {
     const auto r = sequences::Recipe::for_tray(ROWFEED_SOURCE_DIR "/config", cells);

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "cycle_run.hpp"
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "pick_record.hpp"
 #include "support/options.hpp"
 
@@ -103,19 +103,22 @@ TEST_CASE("pick records: a bad record names what is wrong", "[tools][picks]") {
   };
   nlohmann::json j = good;
   j["conditions"].erase("insertion_depth_mm");
-  fails_with(j, "f:3.conditions.insertion_depth_mm: missing");
+  fails_with(j, "f:3: conditions.insertion_depth_mm: missing");
   j = good;
   j["conditions"]["path"][4] = {0.1, 2.0, 3.0};
-  fails_with(j, "f:3.conditions.path[4]: expected [t_s, tip_depth_mm");
+  fails_with(j, "f:3: conditions.path[4]: expected [t_s, tip_depth_mm");
   j = good;
   j["conditions"]["path"][5][0] = -1.0;
-  fails_with(j, "f:3.conditions.path[5]: t_s goes backwards");
+  fails_with(j, "f:3: conditions.path[5]: t_s goes backwards");
   j = good;
   j["conditions"]["tray_cells"] = 96;
   fails_with(j, "tray_cells: expected 72, 105 or 128");
   j = good;
   j["seedling"]["seed"] = -4;
-  fails_with(j, "f:3.seedling.seed: expected an unsigned integer");
+  fails_with(j, "f:3: seedling.seed: expected an unsigned integer");
+  j = good;
+  j["seedling"]["moisture"] = 40;
+  fails_with(j, "f:3: seedling.moisture: unknown key 'moisture' (did you mean 'moisture_pct'?)");
 
   const auto file = std::filesystem::temp_directory_path() / "rowfeed_test_picks.jsonl";
   {

@@ -33,13 +33,13 @@ std::vector<std::string> feeder_axes() { return {"horizontal", "vertical", "spre
 SimRig::SimRig(const CommonOptions& common, const Options& opt)
     : symbols(hal::SymbolTable::load(config_file(common, "symbols.json"))) {
   const std::string machine_path = config_file(common, "machine.json");
-  auto params = plant::Machine::params_from_json(hal::load_json_file(machine_path), machine_path);
+  auto params = plant::Machine::params_from_json(rowfeed::load_json_file(machine_path), machine_path);
   backend = std::make_unique<hal::sim::SimBackend>(
-      symbols, hal::load_json_file(config_file(common, "sim.json")), params, opt.tray_cells,
+      symbols, rowfeed::load_json_file(config_file(common, "sim.json")), params, opt.tray_cells,
       opt.trays, opt.seed);
   for (const auto& f : opt.faults) backend->machine().inject(plant::FaultSpec::parse(f));
-  if (auto s = backend->init(); !s.ok()) throw hal::ConfigError("sim backend: " + s.message);
-  if (auto s = backend->activate(); !s.ok()) throw hal::ConfigError("sim backend: " + s.message);
+  if (auto s = backend->init(); !s.ok()) throw rowfeed::ConfigError("sim backend: " + s.message);
+  if (auto s = backend->activate(); !s.ok()) throw rowfeed::ConfigError("sim backend: " + s.message);
   image = std::make_unique<firmware::ProcessImage>(symbols);
   io = std::make_unique<firmware::IoBinding>(*backend, *image, feeder_axes());
 }

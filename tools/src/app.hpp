@@ -15,7 +15,7 @@
 #include "firmware/process_image.hpp"
 #include "firmware/task.hpp"
 #include "hal/backend.hpp"
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "hal/sim/sim_backend.hpp"
 #include "hal/sim/sim_clock.hpp"
 #include "hal/symbol_table.hpp"

@@ -133,7 +133,7 @@ std::pair<double, std::string> find_max_rate(const Options& o) {
 
 void run(Options& o) {
   if (!o.picks_file.empty() && (o.max_rate || o.seeds > 1))
-    throw hal::ConfigError("--picks: records one run; not with --max-rate or --seeds");
+    throw rowfeed::ConfigError("--picks: records one run; not with --max-rate or --seeds");
   if (o.max_rate) {
     const auto [rate, why] = find_max_rate(o);
     std::printf("max rate: %.2f picks/min on the %d-cell recipe (every row in its slot)\n", rate,
@@ -183,7 +183,7 @@ void run(Options& o) {
   std::ofstream picks;
   if (!o.picks_file.empty()) {
     picks.open(o.picks_file);
-    if (!picks) throw hal::ConfigError("--picks " + o.picks_file + ": cannot write");
+    if (!picks) throw rowfeed::ConfigError("--picks " + o.picks_file + ": cannot write");
   }
   std::vector<RateResult> results;
   for (double rate : o.rates) {
@@ -203,7 +203,7 @@ void run(Options& o) {
                         {"trays", o.test.trays}, {"rates", nlohmann::json::array()}};
     for (const auto& r : results) j["rates"].push_back(to_json(r));
     std::ofstream out(o.json_file);
-    if (!out) throw hal::ConfigError("--json " + o.json_file + ": cannot write");
+    if (!out) throw rowfeed::ConfigError("--json " + o.json_file + ": cannot write");
     out << j.dump(2) << "\n";
   }
   for (const auto& r : results)

@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "plant/dem/dem_plug_model.hpp"
 #include "plant/dem/engine.hpp"
 #include "plant/dem/pick.hpp"
@@ -56,10 +56,10 @@ std::string packing_cache_dir(const std::string& option) {
 
 dem::DemParams load_params(const DemOptions& o) {
   dem::DemParams p;
-  if (!o.params_path.empty()) p = dem::dem_params_from_json(hal::load_json_file(o.params_path));
+  if (!o.params_path.empty()) p = dem::dem_params_from_json(rowfeed::load_json_file(o.params_path), o.params_path);
   if (o.particles != 0) {
     if (o.particles < 20 || o.particles > 200000)
-      throw hal::ConfigError("dem: --particles: expected 20..200000, got " + std::to_string(o.particles));
+      throw rowfeed::ConfigError("dem: --particles: expected 20..200000, got " + std::to_string(o.particles));
     p.target_particles = o.particles;
     p.radius_min_mm = 0.0;
   }
@@ -96,7 +96,7 @@ nlohmann::json result_json(const dem::PickResult& r) {
 
 void write_json(const std::string& path, const nlohmann::json& j) {
   std::ofstream f(path);
-  if (!f) throw hal::ConfigError("dem: --json: cannot write " + path);
+  if (!f) throw rowfeed::ConfigError("dem: --json: cannot write " + path);
   f << j.dump(2) << '\n';
 }
 
@@ -110,7 +110,7 @@ void run_fit(const DemOptions& o) {
   mo.threads = o.threads;
   const auto t0 = Clock::now();
   if (o.variants < 1 || o.variants > 16)
-    throw hal::ConfigError("dem: --variants: expected 1..16, got " + std::to_string(o.variants));
+    throw rowfeed::ConfigError("dem: --variants: expected 1..16, got " + std::to_string(o.variants));
   const dem::SurrogateFitSpec spec = o.machine_paths ? machine_fit_spec(o.common, o.rate_per_min) : dem::seed000_fit_spec();
   const dem::SurrogateFit fit = dem::fit_surrogate(mo, o.variants, 12, spec);
   nlohmann::json j = fit.to_json();
@@ -134,14 +134,14 @@ void print_pick(const plant::PickConditions& c, const plant::Seedling& s, const 
 void create_vtk_dir(const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) throw hal::ConfigError("dem: --vtk: cannot create " + dir + ": " + ec.message());
+  if (ec) throw rowfeed::ConfigError("dem: --vtk: cannot create " + dir + ": " + ec.message());
 }
 
 // One pick recorded by `cycletest --picks`, run again on the packing and bonds the cycle
 // test's DEM model gave that cell: same parameters, same bits.
 void run_replay(const DemOptions& o) {
   const PickRecord rec = load_pick_record(o.replay_path, o.replay_pick);
-  if (!rec.seedling.present) throw hal::ConfigError("dem: --replay: pick " + std::to_string(o.replay_pick) + " is an empty cell");
+  if (!rec.seedling.present) throw rowfeed::ConfigError("dem: --replay: pick " + std::to_string(o.replay_pick) + " is an empty cell");
   dem::DemModelOptions mo;
   mo.params = load_params(o);
   mo.cache_dir = packing_cache_dir(o.cache_dir);
@@ -179,7 +179,7 @@ void run_check_surrogate(const DemOptions& o) {
     if (models.find(name) == std::string::npos) models += (models.empty() ? "" : ", ") + name;
   }
   const SurrogateCheck c = check_surrogate(table, records);
-  if (c.picks == 0) throw hal::ConfigError("dem: --check-surrogate: " + o.check_path + " holds no pick of a seedling");
+  if (c.picks == 0) throw rowfeed::ConfigError("dem: --check-surrogate: " + o.check_path + " holds no pick of a seedling");
   std::printf("surrogate %s against %d picks of %s (plug model: %s)\n", table_path.c_str(), c.picks,
               o.check_path.c_str(), models.c_str());
   std::printf("                recorded      table  rms difference\n");
@@ -200,7 +200,7 @@ void run_dem(const DemOptions& o) {
   const dem::CellGeometry cell = dem::CellGeometry::for_tray(o.tray);
   if (o.compress_mm <= 0) {  // refuse bad pick input before paying for the filling
     if (!o.depth_mm || !o.clamp_start_mm)
-      throw hal::ConfigError("dem: --depth and --clamp-start are required (mm)");
+      throw rowfeed::ConfigError("dem: --depth and --clamp-start are required (mm)");
     (void)dem::seed000_path(*o.depth_mm, *o.clamp_start_mm, o.speed_mm_s);
   }
   dem::PackingCache cache(packing_cache_dir(o.cache_dir));
@@ -303,7 +303,7 @@ void bench_dem(const BenchDemOptions& o) {
     if (steps == 0) steps = 20000;
     if (warm == 0) warm = 2000;
   }
-  if (steps < 1 || warm < 0) throw hal::ConfigError("bench dem: --steps: expected > 0");
+  if (steps < 1 || warm < 0) throw rowfeed::ConfigError("bench dem: --steps: expected > 0");
   dem::PackingCache cache(packing_cache_dir(o.cache_dir));
   auto t0 = Clock::now();
   auto pk = cache.get(p, cell, 1);

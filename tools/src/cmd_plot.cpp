@@ -52,7 +52,7 @@ std::vector<CycleSample> one_cycle(const PlotOptions& o) {
                    st.vertical.position_mm, st.spread.position_mm, st.rod.rod_mm, st.claw.tip_z_mm,
                    st.claw.tip_gap_mm});
   }
-  if (auto a = sim.rig.alarms.first_active()) throw hal::ConfigError("plot: the run raised " + a->name);
+  if (auto a = sim.rig.alarms.first_active()) throw rowfeed::ConfigError("plot: the run raised " + a->name);
   return out;
 }
 
@@ -128,7 +128,7 @@ std::string timing_svg(const PlotOptions& o) {
 }
 
 nlohmann::json load_or_run(const PlotOptions& o, const std::vector<double>& rates) {
-  if (!o.from.empty()) return hal::load_json_file(o.from);
+  if (!o.from.empty()) return rowfeed::load_json_file(o.from);
   nlohmann::json j = {{"tray", o.tray_cells}, {"trays", o.trays}, {"rates", nlohmann::json::array()}};
   CycleTestOptions t;
   t.tray_cells = o.tray_cells;
@@ -195,7 +195,7 @@ std::string traymap_svg(const PlotOptions& o) {
   const nlohmann::json* run = nullptr;
   for (const auto& r : j.at("rates"))
     if (!run || (o.rate > 0 && std::abs(r.at("rate_per_min").get<double>() - o.rate) < 1e-9)) run = &r;
-  if (!run || !run->contains("cells_detail")) throw hal::ConfigError("plot traymap: no cells_detail in the data");
+  if (!run || !run->contains("cells_detail")) throw rowfeed::ConfigError("plot traymap: no cells_detail in the data");
   int rows = 0, cols = 0, trays = 0;
   for (const auto& c : run->at("cells_detail")) {
     rows = std::max(rows, c.at("row").get<int>() + 1);
@@ -239,7 +239,7 @@ std::string make_plot(const CommonOptions& common, const std::string& kind, cons
   if (kind == "timing") return timing_svg(o);
   if (kind == "rates") return rates_svg(o);
   if (kind == "traymap") return traymap_svg(o);
-  throw hal::ConfigError("plot: unknown kind '" + kind + "' (needle, timing, rates, traymap)");
+  throw rowfeed::ConfigError("plot: unknown kind '" + kind + "' (needle, timing, rates, traymap)");
 }
 
 void register_plot(CLI::App& app) {
@@ -262,7 +262,7 @@ void register_plot(CLI::App& app) {
     apply_log_level(o->common.log_level);
     const std::string svg = make_plot(o->common, o->kind, o->from, o->tray_cells, o->trays, o->seed, o->rates, o->rate);
     std::ofstream f(o->out);
-    if (!f) throw hal::ConfigError("plot: cannot write '" + o->out + "'");
+    if (!f) throw rowfeed::ConfigError("plot: cannot write '" + o->out + "'");
     f << svg;
     std::printf("plot %s: wrote %s\n", o->kind.c_str(), o->out.c_str());
   });

@@ -88,7 +88,7 @@ struct Rig {
     modbus = std::make_unique<hal::modbus_tcp::ModbusBackend>(
         symbols, hal::modbus_tcp::IoMap::load(map_path), hal::modbus_tcp::Endpoint::parse(o.endpoint),
         o.lockstep, map_path);
-    if (auto s = modbus->init(); s.error == hal::ErrorKind::config) throw hal::ConfigError(s.message);
+    if (auto s = modbus->init(); s.error == hal::ErrorKind::config) throw rowfeed::ConfigError(s.message);
     // The server may still be starting: retry the first connection for a while.
     const auto give_up = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.connect_timeout_s);
     hal::Status s = modbus->activate();
@@ -288,9 +288,9 @@ void register_run(CLI::App& app) {
       return;
     }
     if (o->keep_running && o->program != "feeder")
-      throw hal::ConfigError("--keep-running: only with --program feeder");
+      throw rowfeed::ConfigError("--keep-running: only with --program feeder");
     if (o->hal == "modbus" && !o->rig.faults.empty())
-      throw hal::ConfigError("--fault: plant faults are injected on the plant-server, not over Modbus");
+      throw rowfeed::ConfigError("--fault: plant faults are injected on the plant-server, not over Modbus");
     const int rc = o->program == "feeder" ? run_feeder(*o) : run_homing(*o);
     if (rc != 0) throw CLI::RuntimeError(rc);
   });

@@ -76,7 +76,7 @@ void register_step(CLI::App& app) {
     StepperSession s(o->common, o->session);
     if (!o->script.empty()) {
       std::ifstream f(o->script);
-      if (!f) throw hal::ConfigError("step: cannot read script '" + o->script + "'");
+      if (!f) throw rowfeed::ConfigError("step: cannot read script '" + o->script + "'");
       run_script(s, f, std::cout);
     } else if (isatty(STDIN_FILENO)) {
       interactive(s);

@@ -42,7 +42,7 @@ std::unique_ptr<TraceWriter> writer_for(const std::string& file) {
   if (ends(".vcd")) return make_vcd_writer(file);
   if (ends(".csv")) return make_csv_writer(file);
   if (ends(".jsonl")) return make_jsonl_writer(file);
-  throw hal::ConfigError("--trace " + file + ": give a .vcd, .csv or .jsonl file");
+  throw rowfeed::ConfigError("--trace " + file + ": give a .vcd, .csv or .jsonl file");
 }
 
 int trace_cycle_test(const CommonOptions& common, const CycleTestOptions& opt, double rate_per_min,
@@ -72,7 +72,7 @@ void register_trace(CLI::App& app) {
   cmd->callback([o] {
     apply_log_level(o->common.log_level);
     if (o->vcd.empty() && o->csv.empty() && o->jsonl.empty())
-      throw hal::ConfigError("trace: give at least one of --vcd, --csv, --jsonl");
+      throw rowfeed::ConfigError("trace: give at least one of --vcd, --csv, --jsonl");
     FeederSim sim(o->common, o->sim);
     TraceRecorder rec(*sim.rig.image, o->sample_hz);
     if (!o->vcd.empty()) rec.add_writer(make_vcd_writer(o->vcd));

@@ -6,7 +6,7 @@
 #include <map>
 #include <optional>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "plant/analytic_plug.hpp"
 #include "plant/dem/dem_plug_model.hpp"
 #include "plant/dem/pick.hpp"
@@ -21,7 +21,7 @@ namespace {
 nlohmann::json plant_models(const CommonOptions& common) {
   const std::string path = config_file(common, "plant_models.json");
   if (!std::filesystem::exists(path)) return nlohmann::json::object();
-  return hal::load_json_file(path);
+  return rowfeed::load_json_file(path);
 }
 
 const char* step_motion(const std::string& step) {
@@ -45,7 +45,7 @@ const char* step_motion(const std::string& step) {
 std::unique_ptr<plant::PlugModel> make_plug_model(const CommonOptions& common, const std::string& name,
                                                   const std::string& dem_params_file) {
   if (!dem_params_file.empty() && name != "dem")
-    throw hal::ConfigError("--dem-params: only for --plug dem, not --plug " + name);
+    throw rowfeed::ConfigError("--dem-params: only for --plug dem, not --plug " + name);
   const auto models = plant_models(common);
   if (name == "analytic") {
     plant::AnalyticPlugParams p;
@@ -57,13 +57,13 @@ std::unique_ptr<plant::PlugModel> make_plug_model(const CommonOptions& common, c
   if (name == "dem") {
     plant::dem::DemModelOptions o;
     o.cache_dir = plant::dem::default_packing_cache_dir();  // settled once, reused by later runs
-    if (!dem_params_file.empty()) o.params = plant::dem::dem_params_from_json(hal::load_json_file(dem_params_file));
+    if (!dem_params_file.empty()) o.params = plant::dem::dem_params_from_json(rowfeed::load_json_file(dem_params_file), dem_params_file);
     return std::make_unique<plant::dem::DemPlugModel>(o);
   }
   if (name == "surrogate")
     return std::make_unique<plant::dem::SurrogatePlugModel>(plant::dem::SurrogatePlugModel::load(
         (std::filesystem::path(common.config_dir) / ".." / "data" / "surrogate_72.json").string()));
-  throw hal::ConfigError("--plug: unknown plug model '" + name + "' (analytic, dem, surrogate)");
+  throw rowfeed::ConfigError("--plug: unknown plug model '" + name + "' (analytic, dem, surrogate)");
 }
 
 std::string bottleneck(const std::vector<sequences::CycleRecord>& cycles, double cycle_s) {
@@ -114,7 +114,7 @@ RateResult run_cycle_test(const CommonOptions& common, const CycleTestOptions& o
                                  ? sequences::Recipe::for_tray(common.config_dir, opt.tray_cells)
                                  : sequences::Recipe::load(opt.recipe_file);
   if (recipe.tray_cells != opt.tray_cells)
-    throw hal::ConfigError("recipe '" + recipe.name + "' is for " + std::to_string(recipe.tray_cells) +
+    throw rowfeed::ConfigError("recipe '" + recipe.name + "' is for " + std::to_string(recipe.tray_cells) +
                            "-cell trays, not " + std::to_string(opt.tray_cells));
   if (opt.adjust_recipe) opt.adjust_recipe(recipe);
   recipe.rate_per_min = rate_per_min;
@@ -221,7 +221,7 @@ plant::dem::SurrogateFitSpec machine_fit_spec(const CommonOptions& common, doubl
     };
     const RateResult res = run_cycle_test(common, t, rate_per_min);
     if (res.alarm || !first)
-      throw hal::ConfigError("machine paths: the recipe with insertion depth " + std::to_string(depth_mm) +
+      throw rowfeed::ConfigError("machine paths: the recipe with insertion depth " + std::to_string(depth_mm) +
                              " mm and clamp start " + std::to_string(clamp_mm) + " mm did not pick (" +
                              res.alarm.value_or("no seedling") + ")");
     return *first;

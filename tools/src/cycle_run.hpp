@@ -43,7 +43,7 @@ struct RateResult {
   std::vector<sequences::CycleRecord> cycles;
 };
 
-/// The plug model by name; throws hal::ConfigError on an unknown one. dem_params_file: the
+/// The plug model by name; throws ConfigError on an unknown one. dem_params_file: the
 /// DEM's parameters (JSON keys of DemParams) for "dem"; empty = defaults.
 std::unique_ptr<plant::PlugModel> make_plug_model(const CommonOptions& common, const std::string& name,
                                                   const std::string& dem_params_file = {});
@@ -62,7 +62,7 @@ std::string bottleneck(const std::vector<sequences::CycleRecord>& cycles, double
 /// seedling's recorded path is the node's (the machine's motion does not depend on the plug
 /// model). The recipe's depth is corrected until the recorded depth is the node's, as far as
 /// the rod's 50 mm stroke allows. The insertion speed follows from the push rod and the
-/// stroke: one node, the speed at depth 34 / clamp start -4. Throws hal::ConfigError if a
+/// stroke: one node, the speed at depth 34 / clamp start -4. Throws ConfigError if a
 /// recipe does not pick.
 plant::dem::SurrogateFitSpec machine_fit_spec(const CommonOptions& common, double rate_per_min);
 

@@ -7,7 +7,7 @@
 
 #include "cmd_dem.hpp"
 #include "commands.hpp"
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"RowFeed: PLC-style firmware simulator of a whole-row seedling-feeding device"};
@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
-  } catch (const rowfeed::hal::ConfigError& e) {
+  } catch (const rowfeed::ConfigError& e) {
     std::fprintf(stderr, "rowfeed: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {

@@ -4,32 +4,23 @@
 #include <cmath>
 #include <fstream>
 
-#include "hal/config_error.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::tools {
 
 namespace {
 using nlohmann::json;
-using hal::ConfigError;
 
-const json& member(const json& j, const std::string& where, const char* key) {
-  if (!j.is_object()) throw ConfigError(where + ": expected an object");
-  auto it = j.find(key);
-  if (it == j.end()) throw ConfigError(where + "." + key + ": missing");
-  return *it;
+double number(JsonReader& r, const char* key) {
+  double v = 0;
+  r.required(key).read(key, v);
+  return v;
 }
 
-double number(const json& j, const std::string& where, const char* key) {
-  const json& v = member(j, where, key);
-  if (!v.is_number() || !std::isfinite(v.get<double>()))
-    throw ConfigError(where + "." + key + ": expected a finite number, got " + v.dump());
-  return v.get<double>();
-}
-
-bool boolean(const json& j, const std::string& where, const char* key) {
-  const json& v = member(j, where, key);
-  if (!v.is_boolean()) throw ConfigError(where + "." + key + ": expected true or false, got " + v.dump());
-  return v.get<bool>();
+bool boolean(JsonReader& r, const char* key) {
+  bool v = false;
+  r.required(key).read(key, v);
+  return v;
 }
 }  // namespace
 
@@ -72,66 +63,70 @@ json to_json(const PickRecord& r) {
 
 PickRecord pick_record_from_json(const json& j, const std::string& where) {
   PickRecord r;
-  const std::string wc = where + ".conditions";
-  const json& c = member(j, where, "conditions");
+  JsonReader top(j, where);
+  // "plug" and "rate_per_min": written by `rowfeed cycletest --picks` beside the record.
+  top.known({"plug", "rate_per_min"});
+  top.required({"conditions", "seedling"});
+  auto c = top.sub("conditions");
+  auto s = top.sub("seedling");
+  auto o = top.sub("outcome");
+  top.finish();
+
   auto& pc = r.conditions;
-  const double cells = number(c, wc, "tray_cells");
-  if (cells != 72 && cells != 105 && cells != 128)
-    throw ConfigError(wc + ".tray_cells: expected 72, 105 or 128, got " + member(c, wc, "tray_cells").dump());
-  pc.tray_cells = static_cast<int>(cells);
-  pc.cell_top_mm = number(c, wc, "cell_top_mm");
-  pc.cell_bottom_mm = number(c, wc, "cell_bottom_mm");
-  pc.cell_depth_mm = number(c, wc, "cell_depth_mm");
-  pc.needle_diameter_mm = number(c, wc, "needle_diameter_mm");
-  pc.insertion_depth_mm = number(c, wc, "insertion_depth_mm");
-  pc.clamp_start_depth_mm = number(c, wc, "clamp_start_depth_mm");
-  pc.insertion_speed_mm_s = number(c, wc, "insertion_speed_mm_s");
+  c->known({"tray_cells", "cell_top_mm", "cell_bottom_mm", "cell_depth_mm", "needle_diameter_mm",
+            "insertion_depth_mm", "clamp_start_depth_mm", "insertion_speed_mm_s", "path"});
+  c->finish();
+  c->required("tray_cells").read("tray_cells", pc.tray_cells);
+  if (pc.tray_cells != 72 && pc.tray_cells != 105 && pc.tray_cells != 128)
+    c->fail("tray_cells", "expected 72, 105 or 128, got " + c->json()["tray_cells"].dump());
+  pc.cell_top_mm = number(*c, "cell_top_mm");
+  pc.cell_bottom_mm = number(*c, "cell_bottom_mm");
+  pc.cell_depth_mm = number(*c, "cell_depth_mm");
+  pc.needle_diameter_mm = number(*c, "needle_diameter_mm");
+  pc.insertion_depth_mm = number(*c, "insertion_depth_mm");
+  pc.clamp_start_depth_mm = number(*c, "clamp_start_depth_mm");
+  pc.insertion_speed_mm_s = number(*c, "insertion_speed_mm_s");
   if (!(pc.cell_top_mm > 0 && pc.cell_bottom_mm > 0 && pc.cell_depth_mm > 0 && pc.needle_diameter_mm > 0))
-    throw ConfigError(wc + ": cell sizes and needle_diameter_mm must be > 0");
-  const json& path = member(c, wc, "path");
-  if (!path.is_array() || path.empty()) throw ConfigError(wc + ".path: expected a non-empty array");
+    c->fail("cell sizes and needle_diameter_mm must be > 0");
+  const json& path = *c->required("path").array("path", 1);
   double t_prev = -HUGE_VAL;
   for (std::size_t k = 0; k < path.size(); ++k) {
-    const std::string wk = wc + ".path[" + std::to_string(k) + "]";
+    const std::string wk = JsonReader::element(c->where("path"), k);
     const json& p = path[k];
     if (!p.is_array() || p.size() != 5)
-      throw ConfigError(wk + ": expected [t_s, tip_depth_mm, tip_gap_mm, needle_angle_deg, lift_mm]");
+      throw ConfigError(wk + ": expected [t_s, tip_depth_mm, tip_gap_mm, needle_angle_deg, lift_mm], got " +
+                        p.dump());
     double v[5];
-    for (std::size_t a = 0; a < 5; ++a) {
-      if (!p[a].is_number() || !std::isfinite(p[a].get<double>()))
-        throw ConfigError(wk + ": expected 5 finite numbers, got " + p.dump());
-      v[a] = p[a].get<double>();
-    }
+    for (std::size_t a = 0; a < 5; ++a) v[a] = JsonReader::number(p[a], JsonReader::element(wk, a));
     if (v[0] < t_prev) throw ConfigError(wk + ": t_s goes backwards");
     t_prev = v[0];
     pc.path.push_back({v[0], v[1], v[2], v[3], v[4]});
   }
-  const std::string ws = where + ".seedling";
-  const json& s = member(j, where, "seedling");
+
   auto& sd = r.seedling;
-  sd.present = boolean(s, ws, "present");
-  sd.moisture_pct = number(s, ws, "moisture_pct");
-  sd.height_mm = number(s, ws, "height_mm");
-  sd.root_binding = number(s, ws, "root_binding");
-  sd.offset_x_mm = number(s, ws, "offset_x_mm");
-  sd.offset_y_mm = number(s, ws, "offset_y_mm");
-  const json& seed = member(s, ws, "seed");
-  if (!seed.is_number_unsigned() && !(seed.is_number_integer() && seed.get<long long>() >= 0))
-    throw ConfigError(ws + ".seed: expected an unsigned integer, got " + seed.dump());
-  sd.seed = seed.get<std::uint64_t>();
-  if (j.contains("outcome")) {
-    const std::string wo = where + ".outcome";
-    const json& o = j["outcome"];
+  s->known({"present", "moisture_pct", "height_mm", "root_binding", "offset_x_mm", "offset_y_mm", "seed"});
+  s->finish();
+  sd.present = boolean(*s, "present");
+  sd.moisture_pct = number(*s, "moisture_pct");
+  sd.height_mm = number(*s, "height_mm");
+  sd.root_binding = number(*s, "root_binding");
+  sd.offset_x_mm = number(*s, "offset_x_mm");
+  sd.offset_y_mm = number(*s, "offset_y_mm");
+  s->required("seed").read("seed", sd.seed);
+  if (o) {
     auto& po = r.outcome;
-    po.lifted = boolean(o, wo, "lifted");
-    po.broken = boolean(o, wo, "broken");
-    po.mass_lost_fraction = number(o, wo, "mass_lost_fraction");
-    po.pull_out_force_n = number(o, wo, "pull_out_force_n");
-    po.grip_force_n = number(o, wo, "grip_force_n");
-    po.root_damage = number(o, wo, "root_damage");
-    po.release_speed_mm_s = number(o, wo, "release_speed_mm_s");
-    po.release_delay_s = number(o, wo, "release_delay_s");
-    po.stuck_on_needles = boolean(o, wo, "stuck_on_needles");
+    o->known({"lifted", "broken", "mass_lost_fraction", "pull_out_force_n", "grip_force_n", "root_damage",
+              "release_speed_mm_s", "release_delay_s", "stuck_on_needles"});
+    o->finish();
+    po.lifted = boolean(*o, "lifted");
+    po.broken = boolean(*o, "broken");
+    po.mass_lost_fraction = number(*o, "mass_lost_fraction");
+    po.pull_out_force_n = number(*o, "pull_out_force_n");
+    po.grip_force_n = number(*o, "grip_force_n");
+    po.root_damage = number(*o, "root_damage");
+    po.release_speed_mm_s = number(*o, "release_speed_mm_s");
+    po.release_delay_s = number(*o, "release_delay_s");
+    po.stuck_on_needles = boolean(*o, "stuck_on_needles");
   }
   return r;
 }
@@ -167,12 +162,10 @@ std::vector<std::pair<PickRecord, std::string>> load_pick_records(const std::str
     if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
     const std::string where = path + ":" + std::to_string(line);
     const json j = parse_line(text, where);
+    PickRecord rec = pick_record_from_json(j, where);
     std::string plug;
-    if (j.is_object() && j.contains("plug")) {
-      if (!j["plug"].is_string()) throw ConfigError(where + ".plug: expected a string");
-      plug = j["plug"].get<std::string>();
-    }
-    out.emplace_back(pick_record_from_json(j, where), plug);
+    JsonReader(j, where).read("plug", plug);
+    out.emplace_back(std::move(rec), plug);
   }
   return out;
 }

@@ -24,13 +24,13 @@ struct PickRecord {
 /// The record as JSON: {"conditions": {…, "path": [[t_s, tip_depth_mm, tip_gap_mm,
 /// needle_angle_deg, lift_mm], …]}, "seedling": {…}, "outcome": {…}}.
 nlohmann::json to_json(const PickRecord& r);
-/// Parses what to_json wrote; throws hal::ConfigError naming `where` and the bad key.
+/// Parses what to_json wrote; throws ConfigError naming `where` and the bad key.
 PickRecord pick_record_from_json(const nlohmann::json& j, const std::string& where);
-/// Line `line` (1-based) of a JSONL file of records; throws hal::ConfigError.
+/// Line `line` (1-based) of a JSONL file of records; throws ConfigError.
 PickRecord load_pick_record(const std::string& path, int line);
 
 /// Every record of a JSONL file (blank lines skipped), with the "plug" model that wrote each
-/// ("" if the line does not say); throws hal::ConfigError naming the file and line.
+/// ("" if the line does not say); throws ConfigError naming the file and line.
 std::vector<std::pair<PickRecord, std::string>> load_pick_records(const std::string& path);
 
 /// How a surrogate table reads the cells that another model (the DEM) decided: the table is

@@ -179,11 +179,11 @@ PlantServer::PlantServer(const PlantServerOptions& o) : impl_(std::make_unique<I
   const Endpoint ep = Endpoint::parse(o.listen);
   const bool loopback = ep.host.rfind("127.", 0) == 0 || ep.host == "localhost";
   if (!loopback && !o.allow_remote)
-    throw hal::ConfigError("--listen " + o.listen + ": not a loopback address (add --allow-remote to expose the plant)");
+    throw rowfeed::ConfigError("--listen " + o.listen + ": not a loopback address (add --allow-remote to expose the plant)");
   I.rig = std::make_unique<SimRig>(o.common, o.rig);
   I.map.check_covers(I.rig->symbols, map_path);
   for (const auto& [name, b] : I.map.axes)
-    if (!I.rig->backend->pulse_axis(name)) throw hal::ConfigError(map_path + ": axes." + name + ": the plant has no such axis");
+    if (!I.rig->backend->pulse_axis(name)) throw rowfeed::ConfigError(map_path + ": axes." + name + ": the plant has no such axis");
   I.door = std::make_unique<hal::sim::SimBackdoor>(*I.rig->backend);
   I.scoring = std::make_unique<Scoring>(o.common, o.rig.seed, *I.rig->backend);
 

@@ -42,7 +42,7 @@ struct PlantServerOptions {
 
 class PlantServer {
  public:
-  /// Builds the plant and binds the socket; throws hal::ConfigError on a bad map or address
+  /// Builds the plant and binds the socket; throws ConfigError on a bad map or address
   /// and std::runtime_error when the port cannot be bound.
   explicit PlantServer(const PlantServerOptions& o);
   ~PlantServer();

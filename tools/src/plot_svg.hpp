@@ -57,7 +57,7 @@ std::string render_grid_svg(const std::string& title, const std::vector<std::str
 
 /// `rowfeed plot` without the command line: the SVG text of one kind (needle, timing, rates,
 /// traymap); `from` a `cycletest --json` file for rates/traymap (empty: run them). Throws
-/// hal::ConfigError on an unknown kind or a run that raised an alarm.
+/// ConfigError on an unknown kind or a run that raised an alarm.
 std::string make_plot(const CommonOptions& common, const std::string& kind, const std::string& from,
                       int tray_cells, int trays, std::uint64_t seed, const std::vector<double>& rates,
                       double rate);

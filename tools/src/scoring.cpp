@@ -10,7 +10,7 @@ namespace rowfeed::tools {
 Scoring::Scoring(const CommonOptions& common, std::uint64_t seed, hal::sim::SimBackend& backend) {
   const std::string path = config_file(common, "plant_models.json");
   const nlohmann::json models =
-      std::filesystem::exists(path) ? hal::load_json_file(path) : nlohmann::json::object();
+      std::filesystem::exists(path) ? rowfeed::load_json_file(path) : nlohmann::json::object();
   plant::SeedlingPopulation population;
   if (models.contains("seedlings"))
     population = plant::SeedlingPopulation::from_json(models["seedlings"], path + ": seedlings");

@@ -12,7 +12,7 @@ FeederSim::FeederSim(const CommonOptions& common, const FeederSimOptions& opt)
       trays(opt.trays) {
   if (opt.rate_per_min > 0) recipe.rate_per_min = opt.rate_per_min;
   const std::string path = config_file(common, "plant_models.json");
-  nlohmann::json models = std::filesystem::exists(path) ? hal::load_json_file(path) : nlohmann::json::object();
+  nlohmann::json models = std::filesystem::exists(path) ? rowfeed::load_json_file(path) : nlohmann::json::object();
   if (models.contains("seedlings"))
     population = plant::SeedlingPopulation::from_json(models["seedlings"], path + ": seedlings");
   plant::DropParams drop;

@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 namespace rowfeed::tools {
 
@@ -16,7 +16,7 @@ constexpr std::size_t kSampledCount = sizeof kSampled / sizeof kSampled[0];
 
 std::ofstream open_out(const std::string& path) {
   std::ofstream f(path);
-  if (!f) throw hal::ConfigError("trace: cannot write '" + path + "'");
+  if (!f) throw rowfeed::ConfigError("trace: cannot write '" + path + "'");
   return f;
 }
 
@@ -124,7 +124,7 @@ class JsonlWriter final : public TraceWriter {
 }  // namespace
 
 std::unique_ptr<TraceWriter> make_vcd_writer(const std::string& path, std::int64_t timescale_us) {
-  if (timescale_us <= 0) throw hal::ConfigError("trace: VCD timescale must be > 0 us");
+  if (timescale_us <= 0) throw rowfeed::ConfigError("trace: VCD timescale must be > 0 us");
   return std::make_unique<VcdWriter>(path, timescale_us);
 }
 std::unique_ptr<TraceWriter> make_csv_writer(const std::string& path) { return std::make_unique<CsvWriter>(path); }
@@ -133,7 +133,7 @@ std::unique_ptr<TraceWriter> make_jsonl_writer(const std::string& path) {
 }
 
 TraceRecorder::TraceRecorder(const firmware::ProcessImage& image, double sample_hz) : image_(image) {
-  if (!(sample_hz > 0)) throw hal::ConfigError("trace: sample rate must be > 0 Hz");
+  if (!(sample_hz > 0)) throw rowfeed::ConfigError("trace: sample rate must be > 0 Hz");
   sample_us_ = std::max<std::int64_t>(1, std::llround(1e6 / sample_hz));
   for (const auto& s : image.symbols().symbols())
     channels_.push_back({s.name, s.type == hal::DataType::BOOL, true, s.unit});

@@ -28,7 +28,7 @@ class GuardedAxis;
 
 class IoBinding {
  public:
-  /// Throws hal::ConfigError naming every symbol and axis the backend lacks.
+  /// Throws ConfigError naming every symbol and axis the backend lacks.
   IoBinding(hal::Backend& backend, ProcessImage& image, std::vector<std::string> axes);
   ~IoBinding();
   IoBinding(const IoBinding&) = delete;
@@ -41,13 +41,13 @@ class IoBinding {
   void write(Duration now, Duration period);
 
   /// The axis as the program drives it (guarded: motion is dropped in the safe state).
-  /// Throws hal::ConfigError when `name` was not bound.
+  /// Throws ConfigError when `name` was not bound.
   hal::PulseAxis& axis(std::string_view name);
   const std::vector<std::string>& axis_names() const { return axis_names_; }
 
   /// Deceleration for the safe-state stop, mm/s². Default 2000: the ramp seed 001 §2.1 sizes
   /// the spreading drive for (about 495 mm/s reached in 0.25 s), so it is within what the
-  /// axes are built for. Throws hal::ConfigError when not > 0 or the axis is unknown.
+  /// axes are built for. Throws ConfigError when not > 0 or the axis is unknown.
   void set_stop_decel(double decel_mm_s2);
   void set_stop_decel(std::string_view axis, double decel_mm_s2);
   static constexpr double kDefaultStopDecelMmS2 = 2000.0;

@@ -92,7 +92,7 @@ class ProcessImage {
   static constexpr std::uint32_t kMinAreaBytes = 64;
 
   // Raw access. Byte/word/dword read at address.byte whatever the address's own width.
-  // An address outside its area throws hal::ConfigError naming it. On the analog areas the
+  // An address outside its area throws ConfigError naming it. On the analog areas the
   // integer accessors convert the stored value (rounded, saturated; word = INT, dword = DINT).
   bool get_bit(const hal::Address& a) const;
   void set_bit(const hal::Address& a, bool on);
@@ -128,9 +128,9 @@ class ProcessImage {
   const std::vector<ForcedValue>& forced() const { return forced_; }
 
   const hal::SymbolTable& symbols() const { return symbols_; }
-  /// Throws hal::ConfigError "unknown symbol X; nearest: ..." or when X is not a BOOL.
+  /// Throws ConfigError "unknown symbol X; nearest: ..." or when X is not a BOOL.
   BitRef bit(std::string_view symbol);
-  /// Throws hal::ConfigError when unknown or a BOOL.
+  /// Throws ConfigError when unknown or a BOOL.
   RealRef real(std::string_view symbol);
 
   std::uint32_t area_size(hal::Area area) const;  ///< bytes

@@ -61,10 +61,10 @@ class StepChain {
 
   /// Returns the step id (0, 1, ...). The first step added is the initial one. `alarm`
   /// defaults to "<chain>.<step>.SUPERVISION" and the text to one naming step, chain and time.
-  /// Throws hal::ConfigError on a duplicate step name or a negative supervision.
+  /// Throws ConfigError on a duplicate step name or a negative supervision.
   int add_step(std::string name, StepActions actions = {}, Duration supervision = Duration::zero(),
                std::string alarm = {}, std::string alarm_text = {});
-  /// Throws hal::ConfigError on an unknown step id or a term without a condition.
+  /// Throws ConfigError on an unknown step id or a term without a condition.
   void add_transition(int from, int to, std::vector<Term> terms, std::string label = {});
   void set_initial(int step);
 

@@ -85,7 +85,7 @@ class CyclicTask {
   static constexpr const char* kHalFaultAlarm = "HAL_FAULT";
   static constexpr const char* kProgramFaultAlarm = "PROGRAM_FAULT";
 
-  /// Throws hal::ConfigError when period or watchdog is not > 0.
+  /// Throws ConfigError when period or watchdog is not > 0.
   CyclicTask(TaskConfig cfg, hal::Clock& clock, IoBinding& io, Program& program,
              AlarmList& alarms, ExecutionMeter& meter);
 

@@ -6,52 +6,28 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::hal::modbus_tcp {
 
 namespace {
 
-[[noreturn]] void fail(const std::string& origin, const std::string& key, const std::string& what) {
-  throw ConfigError(origin + ": " + key + ": " + what);
+void read_table(JsonReader& r, Table& t) {
+  r.read("table", t, {{"coil", Table::coil}, {"discrete_input", Table::discrete_input},
+                      {"holding_register", Table::holding_register}, {"input_register", Table::input_register}});
 }
 
-Table parse_table(const nlohmann::json& j, const std::string& origin, const std::string& key) {
-  if (!j.is_string()) fail(origin, key, "expected a string");
-  const std::string s = j.get<std::string>();
-  if (s == "coil") return Table::coil;
-  if (s == "discrete_input") return Table::discrete_input;
-  if (s == "holding_register") return Table::holding_register;
-  if (s == "input_register") return Table::input_register;
-  fail(origin, key, "expected coil, discrete_input, holding_register or input_register, got '" + s + "'");
+void read_format(JsonReader& r, Format& f) {
+  r.read("format", f, {{"int16", Format::int16}, {"uint16", Format::uint16}, {"float32", Format::float32},
+                       {"float64", Format::float64}});
 }
 
-Format parse_format(const nlohmann::json& j, const std::string& origin, const std::string& key) {
-  if (!j.is_string()) fail(origin, key, "expected a string");
-  const std::string s = j.get<std::string>();
-  if (s == "int16") return Format::int16;
-  if (s == "uint16") return Format::uint16;
-  if (s == "float32") return Format::float32;
-  if (s == "float64") return Format::float64;
-  fail(origin, key, "expected int16, uint16, float32 or float64, got '" + s + "'");
-}
-
-int parse_int(const nlohmann::json& j, const char* name, int def, int lo, int hi, const std::string& origin,
-              const std::string& key) {
-  if (!j.contains(name)) return def;
-  const auto& v = j[name];
-  if (!v.is_number_integer() || v.get<long long>() < lo || v.get<long long>() > hi)
-    fail(origin, key + "." + name, "expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi));
-  return v.get<int>();
-}
-
-Point parse_point(const nlohmann::json& j, const std::string& origin, const std::string& key) {
-  if (!j.is_object()) fail(origin, key, "expected an object {\"table\": ..., \"address\": N}");
-  if (!j.contains("table")) fail(origin, key + ".table", "missing");
-  if (!j.contains("address")) fail(origin, key + ".address", "missing");
+// {"table": ..., "address": N} plus the point's `extra` keys, read by the caller.
+Point read_point(JsonReader& r) {
   Point p;
-  p.table = parse_table(j["table"], origin, key + ".table");
-  p.address = parse_int(j, "address", 0, 0, 65535, origin, key);
+  r.required({"table", "address"});
+  read_table(r, p.table);
+  r.read("address", p.address, 0, 65535);
   return p;
 }
 
@@ -137,110 +113,104 @@ double to_raw(const AnalogPoint& p, double value) {
 }
 
 IoMap IoMap::from_json(const nlohmann::json& j, const std::string& origin) {
-  if (!j.is_object()) throw ConfigError(origin + ": expected a JSON object");
-  static const std::set<std::string> kKeys{"unit_id", "response_timeout_ms", "watchdog_ms",
-                                           "reconnect_min_ms", "reconnect_max_ms", "word_order",
-                                           "digital_inputs", "digital_outputs", "analog_inputs",
-                                           "analog_outputs", "axes", "lockstep"};
-  for (const auto& [k, v] : j.items())
-    if (!kKeys.count(k) && k.rfind('_', 0) != 0) fail(origin, k, "unknown key");
+  JsonReader r(j, origin);
+  r.known({"digital_inputs", "digital_outputs", "analog_inputs", "analog_outputs", "axes", "lockstep"});
   IoMap m;
-  m.unit_id = parse_int(j, "unit_id", 1, 0, 255, origin, "");
-  m.response_timeout_ms = parse_int(j, "response_timeout_ms", 50, 1, 60000, origin, "");
-  m.watchdog_ms = parse_int(j, "watchdog_ms", 200, 1, 600000, origin, "");
-  m.reconnect_min_ms = parse_int(j, "reconnect_min_ms", 20, 1, 600000, origin, "");
-  m.reconnect_max_ms = parse_int(j, "reconnect_max_ms", 1000, m.reconnect_min_ms, 600000, origin, "");
-  if (j.contains("word_order")) {
-    const auto& w = j["word_order"];
-    if (!w.is_string() || (w != "big" && w != "little")) fail(origin, "word_order", "expected \"big\" or \"little\"");
-    m.word_order_little = w == "little";
-  }
+  r.read("unit_id", m.unit_id, 0, 255);
+  r.read("response_timeout_ms", m.response_timeout_ms, 1, 60000, "ms");
+  r.read("watchdog_ms", m.watchdog_ms, 1, 600000, "ms");
+  r.read("reconnect_min_ms", m.reconnect_min_ms, 1, 600000, "ms");
+  r.read("reconnect_max_ms", m.reconnect_max_ms, m.reconnect_min_ms, 600000, "ms");
+  r.read("word_order", m.word_order_little, {{"big", false}, {"little", true}});
+  r.finish();
 
   // Each output table address may carry one symbol; registers by their whole span.
   std::map<std::pair<Table, int>, std::string> used;
-  auto claim = [&](Point p, int n, const std::string& key) {
+  auto claim = [&](Point p, int n, const JsonReader& at) {
     for (int i = 0; i < n; ++i) {
-      auto [it, fresh] = used.emplace(std::pair{p.table, p.address + i}, key);
-      if (!fresh) fail(origin, key, std::string("address ") + to_string(p.table) + " " +
-                                        std::to_string(p.address + i) + " already used by " + it->second);
+      // The key path without the file name: "digital_outputs.Q_ROD_EXTEND".
+      auto [it, fresh] = used.emplace(std::pair{p.table, p.address + i}, at.where().substr(origin.size() + 2));
+      if (!fresh) at.fail(std::string("address ") + to_string(p.table) + " " + std::to_string(p.address + i) +
+                          " already used by " + it->second);
     }
-    if (p.address + n > 65536) fail(origin, key, "block runs past address 65535");
+    if (p.address + n > 65536) at.fail("block runs past address 65535");
   };
-  auto section = [&](const char* name) -> const nlohmann::json* {
-    if (!j.contains(name)) return nullptr;
-    if (!j[name].is_object()) fail(origin, name, "expected an object keyed by symbol");
-    return &j[name];
+  // A section keyed by symbol; each entry an object.
+  auto section = [&](const char* name, auto&& each) {
+    if (auto s = r.sub(name))
+      for (const auto& [symbol, v] : s->entries()) {
+        JsonReader e(*v, s->where(symbol));
+        each(symbol, e);
+      }
   };
 
-  if (auto* s = section("digital_inputs"))
-    for (const auto& [name, v] : s->items()) {
-      const std::string key = std::string("digital_inputs.") + name;
-      Point p = parse_point(v, origin, key);
-      if (!is_bit(p.table)) fail(origin, key + ".table", "a digital input needs a coil or discrete_input");
-      claim(p, 1, key);
-      m.digital_inputs.emplace(name, p);
-    }
-  if (auto* s = section("digital_outputs"))
-    for (const auto& [name, v] : s->items()) {
-      const std::string key = std::string("digital_outputs.") + name;
-      Point p = parse_point(v, origin, key);
-      if (p.table != Table::coil) fail(origin, key + ".table", "a digital output needs a coil");
-      claim(p, 1, key);
-      m.digital_outputs.emplace(name, p);
-    }
+  section("digital_inputs", [&](const std::string& name, JsonReader& e) {
+    Point p = read_point(e);
+    e.finish();
+    if (!is_bit(p.table)) e.fail("table", "a digital input needs a coil or discrete_input");
+    claim(p, 1, e);
+    m.digital_inputs.emplace(name, p);
+  });
+  section("digital_outputs", [&](const std::string& name, JsonReader& e) {
+    Point p = read_point(e);
+    e.finish();
+    if (p.table != Table::coil) e.fail("table", "a digital output needs a coil");
+    claim(p, 1, e);
+    m.digital_outputs.emplace(name, p);
+  });
   auto analog = [&](const char* sec, bool output, auto& dest) {
-    if (auto* s = section(sec))
-      for (const auto& [name, v] : s->items()) {
-        const std::string key = std::string(sec) + "." + name;
-        AnalogPoint a;
-        a.point = parse_point(v, origin, key);
-        if (output ? a.point.table != Table::holding_register : is_bit(a.point.table))
-          fail(origin, key + ".table", output ? "an analog output needs a holding_register"
-                                              : "an analog input needs an input_register or holding_register");
-        if (v.contains("format")) a.format = parse_format(v["format"], origin, key + ".format");
-        for (auto [k, ptr] : {std::pair{"scale", &a.scale}, std::pair{"offset", &a.offset}})
-          if (v.contains(k)) {
-            if (!v[k].is_number()) fail(origin, key + "." + k, "expected a number");
-            *ptr = v[k].template get<double>();
-          }
-        if (a.scale == 0.0 || !std::isfinite(a.scale)) fail(origin, key + ".scale", "expected a finite non-zero number");
-        claim(a.point, registers_of(a.format), key);
-        dest.emplace(name, a);
-      }
+    section(sec, [&](const std::string& name, JsonReader& e) {
+      AnalogPoint a;
+      a.point = read_point(e);
+      read_format(e, a.format);
+      e.read("scale", a.scale);
+      e.read("offset", a.offset);
+      e.finish();
+      if (output ? a.point.table != Table::holding_register : is_bit(a.point.table))
+        e.fail("table", output ? "an analog output needs a holding_register"
+                               : "an analog input needs an input_register or holding_register");
+      if (a.scale == 0.0) e.fail("scale", "expected a finite non-zero number");
+      claim(a.point, registers_of(a.format), e);
+      dest.emplace(name, a);
+    });
   };
   analog("analog_inputs", false, m.analog_inputs);
   analog("analog_outputs", true, m.analog_outputs);
 
-  if (auto* s = section("axes"))
-    for (const auto& [name, v] : s->items()) {
-      const std::string key = std::string("axes.") + name;
-      if (!v.is_object()) fail(origin, key, "expected an object with command, status, format");
-      if (!v.contains("command")) fail(origin, key + ".command", "missing");
-      if (!v.contains("status")) fail(origin, key + ".status", "missing");
-      AxisBlock b;
-      if (v.contains("format")) b.format = parse_format(v["format"], origin, key + ".format");
-      if (b.format != Format::float32 && b.format != Format::float64)
-        fail(origin, key + ".format", "an axis block needs float32 or float64");
-      b.command = parse_point(v["command"], origin, key + ".command");
-      b.status = parse_point(v["status"], origin, key + ".status");
-      if (b.command.table != Table::holding_register)
-        fail(origin, key + ".command.table", "the command block needs holding_register");
-      if (is_bit(b.status.table)) fail(origin, key + ".status.table", "the status block needs registers");
-      claim(b.command, command_block_registers(b.format), key + ".command");
-      claim(b.status, status_block_registers(b.format), key + ".status");
-      m.axes.emplace(name, b);
-    }
+  section("axes", [&](const std::string& name, JsonReader& e) {
+    AxisBlock b;
+    e.required({"command", "status"});
+    read_format(e, b.format);
+    auto command = e.sub("command");
+    auto status = e.sub("status");
+    e.finish();
+    if (b.format != Format::float32 && b.format != Format::float64)
+      e.fail("format", "an axis block needs float32 or float64");
+    b.command = read_point(*command);
+    command->finish();
+    b.status = read_point(*status);
+    status->finish();
+    if (b.command.table != Table::holding_register)
+      command->fail("table", "the command block needs holding_register");
+    if (is_bit(b.status.table)) status->fail("table", "the status block needs registers");
+    claim(b.command, command_block_registers(b.format), *command);
+    claim(b.status, status_block_registers(b.format), *status);
+    m.axes.emplace(name, b);
+  });
 
-  if (j.contains("lockstep")) {
-    const auto& l = j["lockstep"];
-    if (!l.is_object() || !l.contains("step") || !l.contains("ack"))
-      fail(origin, "lockstep", "expected {\"step\": {...}, \"ack\": {...}}");
-    Point st = parse_point(l["step"], origin, "lockstep.step");
-    Point ak = parse_point(l["ack"], origin, "lockstep.ack");
-    if (st.table != Table::holding_register) fail(origin, "lockstep.step.table", "needs holding_register");
-    if (is_bit(ak.table)) fail(origin, "lockstep.ack.table", "needs registers");
-    claim(st, 1, "lockstep.step");
-    claim(ak, 1, "lockstep.ack");
+  if (auto l = r.sub("lockstep")) {
+    l->required({"step", "ack"});
+    auto step = l->sub("step");
+    auto ack = l->sub("ack");
+    l->finish();
+    Point st = read_point(*step);
+    step->finish();
+    Point ak = read_point(*ack);
+    ack->finish();
+    if (st.table != Table::holding_register) step->fail("table", "needs holding_register");
+    if (is_bit(ak.table)) ack->fail("table", "needs registers");
+    claim(st, 1, *step);
+    claim(ak, 1, *ack);
     m.lockstep_step = st;
     m.lockstep_ack = ak;
   }

@@ -9,7 +9,7 @@
 #include <modbus/modbus.h>
 #include <spdlog/spdlog.h>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 namespace rowfeed::hal::modbus_tcp {
 

@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 namespace rowfeed::plant::dem {
 
@@ -43,7 +43,7 @@ void parallel_for(std::size_t n, unsigned threads, const std::function<void(std:
 DemPlugModel::DemPlugModel(DemModelOptions options)
     : options_(std::move(options)), cache_(std::make_shared<PackingCache>(options_.cache_dir)) {
   if (options_.packing_variants < 1)
-    throw rowfeed::hal::ConfigError("dem: packing_variants: expected >= 1");
+    throw rowfeed::ConfigError("dem: packing_variants: expected >= 1");
 }
 
 PlugSetup DemPlugModel::setup_for(const plant::PickConditions& c, const plant::Seedling& s) {
@@ -84,7 +84,7 @@ plant::PickOutcome DemPlugModel::pick(const plant::PickConditions& c, const plan
 std::vector<plant::PickOutcome> DemPlugModel::pick_row(
     std::span<const plant::PickConditions> conditions, std::span<const plant::Seedling> seedlings) {
   if (conditions.size() != seedlings.size())
-    throw rowfeed::hal::ConfigError("dem: pick_row: conditions and seedlings differ in length");
+    throw rowfeed::ConfigError("dem: pick_row: conditions and seedlings differ in length");
   // Packings first (each is a pure function of its key), then the picks in parallel.
   std::vector<PlugSetup> setups(conditions.size());
   for (std::size_t k = 0; k < conditions.size(); ++k)
@@ -113,32 +113,32 @@ SurrogateTable SurrogateTable::from_json(const nlohmann::json& j) {
   static const char* names[kSurrogateAxes] = {"depth_mm", "clamp_start_mm", "speed_mm_s",
                                               "moisture_pct", "root_binding"};
   if (!j.is_object() || !j.contains("axes") || !j["axes"].is_object())
-    throw rowfeed::hal::ConfigError("surrogate: axes: expected an object of 5 number arrays");
+    throw rowfeed::ConfigError("surrogate: axes: expected an object of 5 number arrays");
   std::size_t count = 1;
   for (int a = 0; a < kSurrogateAxes; ++a) {
     const auto& ax = j["axes"];
     if (!ax.contains(names[a]) || !ax[names[a]].is_array() || ax[names[a]].empty())
-      throw rowfeed::hal::ConfigError(std::string("surrogate: axes.") + names[a] +
+      throw rowfeed::ConfigError(std::string("surrogate: axes.") + names[a] +
                                       ": expected a non-empty array of increasing numbers");
     for (const auto& v : ax[names[a]]) {
       if (!v.is_number())
-        throw rowfeed::hal::ConfigError(std::string("surrogate: axes.") + names[a] + ": expected numbers");
+        throw rowfeed::ConfigError(std::string("surrogate: axes.") + names[a] + ": expected numbers");
       if (!t.axes[a].empty() && v.get<double>() <= t.axes[a].back())
-        throw rowfeed::hal::ConfigError(std::string("surrogate: axes.") + names[a] + ": expected increasing values");
+        throw rowfeed::ConfigError(std::string("surrogate: axes.") + names[a] + ": expected increasing values");
       t.axes[a].push_back(v.get<double>());
     }
     count *= t.axes[a].size();
   }
   if (!j.contains("values") || !j["values"].is_array() || j["values"].size() != count)
-    throw rowfeed::hal::ConfigError("surrogate: values: expected " + std::to_string(count) +
+    throw rowfeed::ConfigError("surrogate: values: expected " + std::to_string(count) +
                                     " rows of 5 numbers");
   for (const auto& row : j["values"]) {
     if (!row.is_array() || row.size() != 5)
-      throw rowfeed::hal::ConfigError("surrogate: values: expected rows of 5 numbers");
+      throw rowfeed::ConfigError("surrogate: values: expected rows of 5 numbers");
     std::array<double, 5> v{};
     for (int k = 0; k < 5; ++k) {
       if (!row[static_cast<std::size_t>(k)].is_number())
-        throw rowfeed::hal::ConfigError("surrogate: values: expected numbers");
+        throw rowfeed::ConfigError("surrogate: values: expected numbers");
       v[static_cast<std::size_t>(k)] = row[static_cast<std::size_t>(k)].get<double>();
     }
     t.values.push_back(v);
@@ -188,7 +188,7 @@ std::array<double, 5> SurrogateTable::eval(const std::array<double, kSurrogateAx
 }
 
 SurrogatePlugModel SurrogatePlugModel::load(const std::string& path) {
-  return SurrogatePlugModel(SurrogateTable::from_json(rowfeed::hal::load_json_file(path)));
+  return SurrogatePlugModel(SurrogateTable::from_json(rowfeed::load_json_file(path)));
 }
 
 std::array<double, 5> SurrogateTable::read(const plant::PickConditions& c, const plant::Seedling& s) const {
@@ -241,7 +241,7 @@ SurrogateFit fit_surrogate(const DemModelOptions& options, int variants, int che
   auto& t = fit.table;
   t.axes = spec.axes;
   for (const auto& a : t.axes)
-    if (a.empty()) throw hal::ConfigError("surrogate fit: an axis has no nodes");
+    if (a.empty()) throw rowfeed::ConfigError("surrogate fit: an axis has no nodes");
   DemPlugModel model(options);
   struct Job {
     std::array<double, 5> at;

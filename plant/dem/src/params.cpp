@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant::dem {
 
@@ -15,7 +15,7 @@ CellGeometry CellGeometry::for_tray(int cells) {
     case 105: return {35.0, 15.5, 40.0};  // pitch 37 mm, 40 mm tray (seed 001): own numbers
     case 128: return {30.0, 13.0, 40.0};  // pitch 32 mm, 40 mm tray (seed 001): own numbers
     default:
-      throw rowfeed::hal::ConfigError("dem: tray_cells: expected 72, 105 or 128, got " +
+      throw rowfeed::ConfigError("dem: tray_cells: expected 72, 105 or 128, got " +
                                       std::to_string(cells));
   }
 }
@@ -46,70 +46,31 @@ double rayleigh_time_s(double radius_m, const Material& m) {
 }
 
 namespace {
-using nlohmann::json;
 
-void read(const json& j, const std::string& path, const char* key, double& v, double lo,
-          double hi) {
-  if (!j.contains(key)) return;
-  const json& x = j.at(key);
-  if (!x.is_number())
-    throw rowfeed::hal::ConfigError("dem params: " + path + key + ": expected a number, got " +
-                                    x.dump());
-  const double d = x.get<double>();
-  if (!(d >= lo && d <= hi))
-    throw rowfeed::hal::ConfigError("dem params: " + path + key + ": expected a number in [" +
-                                    std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                                    x.dump());
-  v = d;
+void read_material(JsonReader& r, const char* key, Material& m) {
+  auto o = r.sub(key);
+  if (!o) return;
+  o->check_keys({"shear_modulus_pa", "poisson", "density_kg_m3"});
+  o->read("shear_modulus_pa", m.shear_modulus_pa, 1e3, 1e12, "Pa");
+  o->read("poisson", m.poisson, 0.0, 0.499);
+  o->read("density_kg_m3", m.density_kg_m3, 1.0, 1e5, "kg/m^3");
 }
 
-void read_int(const json& j, const std::string& path, const char* key, int& v, int lo, int hi) {
-  if (!j.contains(key)) return;
-  const json& x = j.at(key);
-  if (!x.is_number_integer() || x.get<long long>() < lo || x.get<long long>() > hi)
-    throw rowfeed::hal::ConfigError("dem params: " + path + key + ": expected an integer in [" +
-                                    std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                                    x.dump());
-  v = x.get<int>();
-}
-
-void check_keys(const json& j, const std::string& path, std::initializer_list<const char*> keys) {
-  if (!j.is_object())
-    throw rowfeed::hal::ConfigError("dem params: " + (path.empty() ? std::string("<root>") : path) +
-                                    ": expected an object");
-  for (const auto& [k, v] : j.items()) {
-    bool ok = false;
-    for (const char* key : keys) ok = ok || k == key;
-    if (!ok) throw rowfeed::hal::ConfigError("dem params: " + path + k + ": unknown key");
-  }
-}
-
-void read_material(const json& j, const char* key, Material& m) {
-  if (!j.contains(key)) return;
-  const std::string p = std::string(key) + ".";
-  const json& o = j.at(key);
-  check_keys(o, p, {"shear_modulus_pa", "poisson", "density_kg_m3"});
-  read(o, p, "shear_modulus_pa", m.shear_modulus_pa, 1e3, 1e12);
-  read(o, p, "poisson", m.poisson, 0.0, 0.499);
-  read(o, p, "density_kg_m3", m.density_kg_m3, 1.0, 1e5);
-}
-
-void read_pair(const json& j, const char* key, PairCoefficients& c) {
-  if (!j.contains(key)) return;
-  const std::string p = std::string(key) + ".";
-  const json& o = j.at(key);
-  check_keys(o, p, {"restitution", "friction", "rolling_friction", "cohesion_j_m3"});
-  read(o, p, "restitution", c.restitution, 0.01, 0.99);
-  read(o, p, "friction", c.friction, 0.0, 5.0);
-  read(o, p, "rolling_friction", c.rolling_friction, 0.0, 1.0);
-  read(o, p, "cohesion_j_m3", c.cohesion_j_m3, 0.0, 1e8);
+void read_pair(JsonReader& r, const char* key, PairCoefficients& c) {
+  auto o = r.sub(key);
+  if (!o) return;
+  o->check_keys({"restitution", "friction", "rolling_friction", "cohesion_j_m3"});
+  o->read("restitution", c.restitution, 0.01, 0.99);
+  o->read("friction", c.friction, 0.0, 5.0);
+  o->read("rolling_friction", c.rolling_friction, 0.0, 1.0);
+  o->read("cohesion_j_m3", c.cohesion_j_m3, 0.0, 1e8, "J/m^3");
 }
 }  // namespace
 
-DemParams dem_params_from_json(const nlohmann::json& j) {
+DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where) {
   DemParams p;
-  check_keys(j, "",
-             {"particle", "needle", "cell", "particle_particle", "particle_needle",
+  JsonReader r(j, where);
+  r.check_keys({"particle", "needle", "cell", "particle_particle", "particle_needle",
               "particle_cell", "gravity_m_s2", "target_particles", "radius_ratio",
               "radius_min_mm", "expected_solid_fraction", "dt_fraction_of_rayleigh", "dt_s", "fill_dt_fraction_of_rayleigh", "inertia_scale", "rotational_inertia_scale",
               "skin_mm", "fill_fall_s", "fill_rest_s", "fill_overfill", "bond_gap_factor",
@@ -117,46 +78,46 @@ DemParams dem_params_from_json(const nlohmann::json& j) {
               "bond_tensile_pa", "bond_shear_pa", "bond_damping_ratio", "wall_adhesion_j_m3", "wall_pull_off_n", "moisture_optimum_pct",
               "moisture_span_pct", "moisture_floor", "broken_mass_fraction",
               "lifted_mass_fraction", "needle_offset_y_mm", "needle_length_mm", "drop_open_s", "drop_max_s", "lift_clearance_mm"});
-  read_material(j, "particle", p.particle);
-  read_material(j, "needle", p.needle);
-  read_material(j, "cell", p.cell);
-  read_pair(j, "particle_particle", p.particle_particle);
-  read_pair(j, "particle_needle", p.particle_needle);
-  read_pair(j, "particle_cell", p.particle_cell);
-  read(j, "", "gravity_m_s2", p.gravity_m_s2, 0.0, 100.0);
-  read_int(j, "", "target_particles", p.target_particles, 10, 200000);
-  read(j, "", "radius_ratio", p.radius_ratio, 1.0, 5.0);
-  read(j, "", "radius_min_mm", p.radius_min_mm, 0.0, 10.0);
-  read(j, "", "expected_solid_fraction", p.expected_solid_fraction, 0.2, 0.74);
-  read(j, "", "dt_fraction_of_rayleigh", p.dt_fraction_of_rayleigh, 0.001, 0.5);
-  read(j, "", "dt_s", p.dt_s, 0.0, 1e-3);
-  read(j, "", "fill_dt_fraction_of_rayleigh", p.fill_dt_fraction_of_rayleigh, 0.001, 0.5);
-  read(j, "", "inertia_scale", p.inertia_scale, 1.0, 100.0);
-  read(j, "", "rotational_inertia_scale", p.rotational_inertia_scale, 1.0, 100.0);
-  read(j, "", "skin_mm", p.skin_mm, 0.0, 10.0);
-  read(j, "", "fill_fall_s", p.fill_fall_s, 0.01, 5.0);
-  read(j, "", "fill_rest_s", p.fill_rest_s, 0.0, 5.0);
-  read(j, "", "fill_overfill", p.fill_overfill, 1.0, 4.0);
-  read(j, "", "bond_gap_factor", p.bond_gap_factor, 0.0, 1.0);
-  read(j, "", "bond_probability", p.bond_probability, 0.0, 1.0);
-  read(j, "", "bond_radius_factor", p.bond_radius_factor, 0.05, 2.0);
-  read(j, "", "bond_modulus_pa", p.bond_modulus_pa, 1.0, 1e10);
-  read(j, "", "bond_shear_ratio", p.bond_shear_ratio, 0.0, 10.0);
-  read(j, "", "bond_tensile_pa", p.bond_tensile_pa, 0.0, 1e9);
-  read(j, "", "bond_shear_pa", p.bond_shear_pa, 0.0, 1e9);
-  read(j, "", "bond_damping_ratio", p.bond_damping_ratio, 0.0, 2.0);
-  read(j, "", "wall_adhesion_j_m3", p.wall_adhesion_j_m3, 0.0, 1e9);
-  read(j, "", "wall_pull_off_n", p.wall_pull_off_n, 0.0, 10.0);
-  read(j, "", "moisture_optimum_pct", p.moisture_optimum_pct, 0.0, 100.0);
-  read(j, "", "moisture_span_pct", p.moisture_span_pct, 1.0, 200.0);
-  read(j, "", "moisture_floor", p.moisture_floor, 0.0, 1.0);
-  read(j, "", "broken_mass_fraction", p.broken_mass_fraction, 0.0, 1.0);
-  read(j, "", "lifted_mass_fraction", p.lifted_mass_fraction, 0.0, 1.0);
-  read(j, "", "drop_open_s", p.drop_open_s, 0.0, 1.0);
-  read(j, "", "drop_max_s", p.drop_max_s, 0.001, 5.0);
-  read(j, "", "lift_clearance_mm", p.lift_clearance_mm, 0.0, 100.0);
-  read(j, "", "needle_offset_y_mm", p.needle_offset_y_mm, 0.0, 30.0);
-  read(j, "", "needle_length_mm", p.needle_length_mm, 5.0, 500.0);
+  read_material(r, "particle", p.particle);
+  read_material(r, "needle", p.needle);
+  read_material(r, "cell", p.cell);
+  read_pair(r, "particle_particle", p.particle_particle);
+  read_pair(r, "particle_needle", p.particle_needle);
+  read_pair(r, "particle_cell", p.particle_cell);
+  r.read("gravity_m_s2", p.gravity_m_s2, 0.0, 100.0);
+  r.read("target_particles", p.target_particles, 10, 200000);
+  r.read("radius_ratio", p.radius_ratio, 1.0, 5.0);
+  r.read("radius_min_mm", p.radius_min_mm, 0.0, 10.0);
+  r.read("expected_solid_fraction", p.expected_solid_fraction, 0.2, 0.74);
+  r.read("dt_fraction_of_rayleigh", p.dt_fraction_of_rayleigh, 0.001, 0.5);
+  r.read("dt_s", p.dt_s, 0.0, 1e-3);
+  r.read("fill_dt_fraction_of_rayleigh", p.fill_dt_fraction_of_rayleigh, 0.001, 0.5);
+  r.read("inertia_scale", p.inertia_scale, 1.0, 100.0);
+  r.read("rotational_inertia_scale", p.rotational_inertia_scale, 1.0, 100.0);
+  r.read("skin_mm", p.skin_mm, 0.0, 10.0);
+  r.read("fill_fall_s", p.fill_fall_s, 0.01, 5.0);
+  r.read("fill_rest_s", p.fill_rest_s, 0.0, 5.0);
+  r.read("fill_overfill", p.fill_overfill, 1.0, 4.0);
+  r.read("bond_gap_factor", p.bond_gap_factor, 0.0, 1.0);
+  r.read("bond_probability", p.bond_probability, 0.0, 1.0);
+  r.read("bond_radius_factor", p.bond_radius_factor, 0.05, 2.0);
+  r.read("bond_modulus_pa", p.bond_modulus_pa, 1.0, 1e10);
+  r.read("bond_shear_ratio", p.bond_shear_ratio, 0.0, 10.0);
+  r.read("bond_tensile_pa", p.bond_tensile_pa, 0.0, 1e9);
+  r.read("bond_shear_pa", p.bond_shear_pa, 0.0, 1e9);
+  r.read("bond_damping_ratio", p.bond_damping_ratio, 0.0, 2.0);
+  r.read("wall_adhesion_j_m3", p.wall_adhesion_j_m3, 0.0, 1e9);
+  r.read("wall_pull_off_n", p.wall_pull_off_n, 0.0, 10.0);
+  r.read("moisture_optimum_pct", p.moisture_optimum_pct, 0.0, 100.0);
+  r.read("moisture_span_pct", p.moisture_span_pct, 1.0, 200.0);
+  r.read("moisture_floor", p.moisture_floor, 0.0, 1.0);
+  r.read("broken_mass_fraction", p.broken_mass_fraction, 0.0, 1.0);
+  r.read("lifted_mass_fraction", p.lifted_mass_fraction, 0.0, 1.0);
+  r.read("drop_open_s", p.drop_open_s, 0.0, 1.0);
+  r.read("drop_max_s", p.drop_max_s, 0.001, 5.0);
+  r.read("lift_clearance_mm", p.lift_clearance_mm, 0.0, 100.0);
+  r.read("needle_offset_y_mm", p.needle_offset_y_mm, 0.0, 30.0);
+  r.read("needle_length_mm", p.needle_length_mm, 5.0, 500.0);
   return p;
 }
 

@@ -6,7 +6,7 @@
 
 #include "plant/dem/engine.hpp"
 #include "plant/dem/pick.hpp"
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 
 namespace rowfeed::plant::dem {
 
@@ -57,7 +57,7 @@ int zone_of(double x_mm, double z_mm, double top_mm, double offset_x_mm) {
 }
 
 Engine make_engine(const PlugSetup& s) {
-  if (!s.packing) throw rowfeed::hal::ConfigError("dem: pick without a packing");
+  if (!s.packing) throw rowfeed::ConfigError("dem: pick without a packing");
   const Packing& pk = *s.packing;
   DemParams ep = s.params;
   ep.particle_cell.cohesion_j_m3 += s.params.wall_adhesion_j_m3 * std::max(s.seedling.root_binding, 0.0);
@@ -232,7 +232,7 @@ void write_vtk(const std::string& dir, int frame, const Engine& e) {
   char name[64];
   std::snprintf(name, sizeof name, "/plug_%05d.vtk", frame);
   std::ofstream f(dir + name);
-  if (!f) throw rowfeed::hal::ConfigError("dem: --vtk: cannot write " + dir + name);
+  if (!f) throw rowfeed::ConfigError("dem: --vtk: cannot write " + dir + name);
   const std::size_t n = e.size();
   f << "# vtk DataFile Version 3.0\nrowfeed dem plug t=" << e.time_s()
     << "\nASCII\nDATASET POLYDATA\nPOINTS " << n << " double\n";
@@ -264,12 +264,12 @@ std::vector<plant::NeedleSample> seed000_path(double depth_mm, double clamp_star
                                               double speed_mm_s, double needle_angle_deg,
                                               double lift_mm) {
   if (!(depth_mm > 0 && depth_mm < 200))
-    throw rowfeed::hal::ConfigError("dem: --depth: expected 0 < mm < 200, got " + std::to_string(depth_mm));
+    throw rowfeed::ConfigError("dem: --depth: expected 0 < mm < 200, got " + std::to_string(depth_mm));
   if (!(clamp_start_mm >= -50.0 && clamp_start_mm <= depth_mm))
-    throw rowfeed::hal::ConfigError("dem: --clamp-start: expected -50 <= mm <= depth, got " +
+    throw rowfeed::ConfigError("dem: --clamp-start: expected -50 <= mm <= depth, got " +
                                     std::to_string(clamp_start_mm));
   if (!(speed_mm_s > 1 && speed_mm_s < 5000))
-    throw rowfeed::hal::ConfigError("dem: --speed: expected 1 < mm/s < 5000, got " + std::to_string(speed_mm_s));
+    throw rowfeed::ConfigError("dem: --speed: expected 1 < mm/s < 5000, got " + std::to_string(speed_mm_s));
   constexpr double kOpen = 23.91, kClosed = 7.15;  // seed 000 §2: tip distance open/closed
   constexpr double kClampS = 0.2;                   // seed 000 Table 3: STEP(0.096..0.296)
   constexpr double kHoldS = 0.03, kLiftMmS = 200.0, kSettleS = 0.03;

@@ -35,7 +35,7 @@ struct BeltAxisParams {
 struct DriveAxisParams {
   StepperParams motor;
   BeltAxisParams belt;
-  /// {"motor": {...}, "belt": {...}}; throws hal::ConfigError naming where.key.
+  /// {"motor": {...}, "belt": {...}}; throws ConfigError naming where.key.
   static DriveAxisParams from_json(const nlohmann::json& j, const std::string& where);
   /// Same, with the keys absent from j taken from base.
   static DriveAxisParams from_json(const nlohmann::json& j, const std::string& where, const DriveAxisParams& base);

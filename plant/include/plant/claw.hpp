@@ -93,7 +93,7 @@ struct Table3Row {
   double ramp_s = 0.193;    ///< STEP duration down (and up)
   double clamp_start_s = 0.096;  ///< clamp STEP(time, t_c, 0, t_c + 0.2, 50)
 };
-/// Throws hal::ConfigError outside 27..36.
+/// Throws ConfigError outside 27..36.
 Table3Row table3(int depth_mm);
 /// Longitudinal displacement (mm, - = down): STEP(t,0,0,ramp,-s) + STEP(t,T,-s,T+ramp,0),
 /// the second STEP counted from its start value (-s before T), so the claw goes down, holds

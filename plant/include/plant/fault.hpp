@@ -16,7 +16,7 @@ enum class FaultKind {
 
 /// "stuck_on", "stuck_off", "broken_wire", "jammed", "slow".
 std::string_view to_string(FaultKind kind);
-/// Inverse of to_string; throws hal::ConfigError naming `where` and the accepted names.
+/// Inverse of to_string; throws ConfigError naming `where` and the accepted names.
 FaultKind fault_kind_from_string(std::string_view name, const std::string& where);
 
 /// One injected fault, active from simulated time at_s (>= 0).
@@ -24,7 +24,7 @@ struct FaultSpec {
   std::string target;  ///< a name from Machine::list_faults(), e.g. "h_home", "rod"
   FaultKind kind = FaultKind::none;
   double at_s = 0.0;   ///< simulated time the fault appears, s
-  /// Parse "NAME:KIND[@T]" ("h_home:stuck_off", "rod:slow@2.5"); throws hal::ConfigError.
+  /// Parse "NAME:KIND[@T]" ("h_home:stuck_off", "rod:slow@2.5"); throws ConfigError.
   /// Checks the syntax and the kind name only; Machine::inject checks the target.
   static FaultSpec parse(std::string_view text);
 };

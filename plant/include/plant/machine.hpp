@@ -76,10 +76,10 @@ class Machine {
  public:
   using Params = MachineParams;
   /// Defaults overridden by the keys present (config/machine.json layout); throws
-  /// hal::ConfigError naming where.key and what was expected.
+  /// ConfigError naming where.key and what was expected.
   static Params params_from_json(const nlohmann::json& j, const std::string& where);
 
-  /// tray_cells 72 | 105 | 128 (else hal::ConfigError); trays_in_magazine = all trays of the
+  /// tray_cells 72 | 105 | 128 (else ConfigError); trays_in_magazine = all trays of the
   /// run, the first starts indexed under the arm (0: no tray); seed feeds bounce and noise.
   Machine(Params p, int tray_cells, int trays_in_magazine, std::uint64_t seed);
 
@@ -87,7 +87,7 @@ class Machine {
   const MachineState& step(double dt_s, const MachineCommands& cmd);
   const MachineState& state() const { return state_; }
 
-  /// Target must be one of list_faults() with a matching kind; else hal::ConfigError.
+  /// Target must be one of list_faults() with a matching kind; else ConfigError.
   void inject(const FaultSpec& f);
   /// Every (target NAME, KIND) pair inject() accepts.
   static std::vector<std::pair<std::string, std::string>> list_faults();

@@ -22,7 +22,7 @@ struct StepperParams {
   double detent_torque_n_m = 0.0;          // unpowered cogging, ~0 for a hybrid motor (brief)
   double command_filter_s = 0.002;         // smoothing of the commanded speed used by the damping
 
-  /// Defaults overridden by the keys present; throws hal::ConfigError naming where.key.
+  /// Defaults overridden by the keys present; throws ConfigError naming where.key.
   static StepperParams from_json(const nlohmann::json& j, const std::string& where);
   /// Same, with the keys absent from j taken from base.
   static StepperParams from_json(const nlohmann::json& j, const std::string& where, const StepperParams& base);

@@ -28,7 +28,7 @@ struct TrayLayout {
   double cell_depth_mm = 44.0;   ///< (72: SPEC §2)
 };
 
-/// 72 (6 x 12, pitch 43), 105 (7 x 15, 37) or 128 (8 x 16, 32); throws hal::ConfigError.
+/// 72 (6 x 12, pitch 43), 105 (7 x 15, 37) or 128 (8 x 16, 32); throws ConfigError.
 /// Cells: 72 from SPEC §2 (42 / 18.5 / 44 mm, the plug is taller than the 40 mm tray);
 /// 105 and 128 (assumption): top = min(column, row pitch) - 1 mm wall (35 / 31 mm), bottom
 /// scaled by the 72's ratio 18.5/42 (15.42 / 13.65 mm), depth = tray height 40 mm.

@@ -5,7 +5,7 @@
 /// interface: the firmware never sees it.
 ///
 /// Holds and panel buttons act at the backend's next read(); faults at their time.
-/// Unknown names throw hal::ConfigError naming the nearest symbols.
+/// Unknown names throw ConfigError naming the nearest symbols.
 #include <string>
 #include <string_view>
 
@@ -41,7 +41,7 @@ class SimBackdoor {
   bool output(std::string_view symbol) const;
   double analog_output(std::string_view symbol) const;
 
-  /// Inject a plant fault ("h_home:stuck_off", "rod:slow@2.5"); throws hal::ConfigError.
+  /// Inject a plant fault ("h_home:stuck_off", "rod:slow@2.5"); throws ConfigError.
   void inject(const plant::FaultSpec& fault);
   void inject(std::string_view spec);
   /// Make the backend report an I/O failure (error state, inputs frozen, outputs safe), as a

@@ -22,6 +22,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -32,6 +33,10 @@
 #include "hal/sim/pulse_generator.hpp"
 #include "hal/symbol_table.hpp"
 #include "plant/machine.hpp"
+
+namespace rowfeed {
+class JsonReader;
+}
 
 namespace rowfeed::hal::sim {
 
@@ -55,7 +60,7 @@ class SimBackdoor;
 class SimBackend : public hal::Backend {
  public:
   /// `sim_config`: the map above. `substep`: the plant's fixed step (> 0). `origin` names
-  /// the config in error messages. Throws hal::ConfigError if the Machine refuses
+  /// the config in error messages. Throws ConfigError if the Machine refuses
   /// tray_cells; every mapping error is reported by init() instead.
   SimBackend(const hal::SymbolTable& symbols, const nlohmann::json& sim_config,
              plant::Machine::Params machine_params, int tray_cells, int trays,
@@ -116,7 +121,14 @@ class SimBackend : public hal::Backend {
 
  private:
   friend class SimBackdoor;
-  void configure();  // throws ConfigError
+  // configure() and its parts; each throws ConfigError naming origin_ and the key.
+  void configure();
+  void configure_inputs(JsonReader& section, std::set<std::string>& mapped);
+  void configure_analog_inputs(JsonReader& section, std::set<std::string>& mapped);
+  void configure_outputs(JsonReader& section, std::set<std::string>& mapped);
+  void configure_analog_outputs(JsonReader& section, std::set<std::string>& mapped);
+  void check_every_symbol_mapped(const JsonReader& top, const std::set<std::string>& mapped) const;
+  void configure_axes(JsonReader& section);
   bool read_source(const Source& s) const;
   bool reference_of(const Axis& a) const;
   void deliver_outputs(bool safe);

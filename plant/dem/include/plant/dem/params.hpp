@@ -130,8 +130,9 @@ struct DemParams {
 /// Rayleigh time, s: pi r sqrt(rho/G) / (0.1631 nu + 0.8766) (as LIGGGHTS check/timestep/gran).
 double rayleigh_time_s(double radius_m, const Material& m);
 
-/// Read DemParams from JSON: every key optional, unknown keys refused. Throws
-/// rowfeed::hal::ConfigError naming the key and what was expected.
-DemParams dem_params_from_json(const nlohmann::json& j);
+/// Read DemParams from JSON: every key optional, unknown keys refused (notes, keys starting
+/// with '_', skipped). Throws ConfigError naming `where` (the file), the key and what was
+/// expected.
+DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where = "dem params");
 
 }  // namespace rowfeed::plant::dem
