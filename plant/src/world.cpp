@@ -6,16 +6,16 @@
 
 #include "plant/analytic_plug.hpp"
 #include "plant/plug_registry.hpp"
-#include "json_util.hpp"
+#include "common/json_reader.hpp"
 
 namespace rowfeed::plant {
 
 SeedlingModels SeedlingModels::from_json(const nlohmann::json& models, const std::string& origin) {
   SeedlingModels m;
-  detail::check_keys(models, origin, {"analytic_plug", "seedlings", "drop"});
-  if (auto* s = detail::sub(models, origin, "seedlings"))
-    m.population = SeedlingPopulation::from_json(*s, origin + ": seedlings");
-  if (auto* d = detail::sub(models, origin, "drop")) m.drop = DropParams::from_json(*d, origin + ": drop");
+  JsonReader r(models, origin);
+  if (auto s = r.sub("seedlings")) m.population = SeedlingPopulation::from_json(s->json(), s->where());
+  if (auto d = r.sub("drop")) m.drop = DropParams::from_json(d->json(), d->where());
+  r.check_keys({"analytic_plug"});  // read by the analytic plug model
   return m;
 }
 
@@ -37,10 +37,10 @@ std::unique_ptr<PlugModel> PlugModelRegistry::make(std::string_view name, const 
   if (it == entries_.end()) {
     std::string known;
     for (const auto& e : entries_) known += (known.empty() ? "" : ", ") + e.name;
-    throw hal::ConfigError("unknown plug model '" + std::string(name) + "' (" + known + ")");
+    throw ConfigError("unknown plug model '" + std::string(name) + "' (" + known + ")");
   }
   if (!source.params_file.empty() && !it->takes_params)
-    throw hal::ConfigError("plug model " + it->name + " takes no parameter file (" + source.params_file + ")");
+    throw ConfigError("plug model " + it->name + " takes no parameter file (" + source.params_file + ")");
   return it->make(source);
 }
 
@@ -59,8 +59,8 @@ std::string PlugModelRegistry::summary() const {
 void register_analytic_plug_model(PlugModelRegistry& registry) {
   registry.add("analytic", "TIAN et al. 2023 eqs. 9-13, fast", false, [](const PlugModelSource& s) {
     AnalyticPlugParams p;
-    if (auto* j = detail::sub(s.models, s.models_origin, "analytic_plug"))
-      p = AnalyticPlugParams::from_json(*j, s.models_origin + ": analytic_plug");
+    JsonReader r(s.models, s.models_origin);
+    if (auto a = r.sub("analytic_plug")) p = AnalyticPlugParams::from_json(a->json(), a->where());
     return std::make_unique<AnalyticPlugModel>(p);
   });
 }

@@ -6,7 +6,7 @@
 #include <map>
 #include <optional>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "plant/analytic_plug.hpp"
 #include "plant/dem/dem_plug_model.hpp"
 #include "plant/dem/pick.hpp"
@@ -81,7 +81,7 @@ RateResult run_cycle_test(const ConfigFolder& config, const CycleTestOptions& op
   sequences::Recipe recipe = opt.recipe_file.empty() ? sequences::Recipe::for_tray(config.dir, opt.tray_cells)
                                                      : sequences::Recipe::load(opt.recipe_file);
   if (recipe.tray_cells != opt.tray_cells)
-    throw hal::ConfigError("recipe '" + recipe.name + "' is for " + std::to_string(recipe.tray_cells) +
+    throw rowfeed::ConfigError("recipe '" + recipe.name + "' is for " + std::to_string(recipe.tray_cells) +
                            "-cell trays, not " + std::to_string(opt.tray_cells));
   if (opt.adjust_recipe) opt.adjust_recipe(recipe);
   recipe.rate_per_min = rate_per_min;
@@ -176,7 +176,7 @@ plant::dem::SurrogateFitSpec machine_fit_spec(const ConfigFolder& config, double
     };
     const RateResult res = run_cycle_test(config, t, rate_per_min);
     if (res.alarm || !first)
-      throw hal::ConfigError("machine paths: the recipe with insertion depth " + std::to_string(depth_mm) +
+      throw rowfeed::ConfigError("machine paths: the recipe with insertion depth " + std::to_string(depth_mm) +
                              " mm and clamp start " + std::to_string(clamp_mm) + " mm did not pick (" +
                              res.alarm.value_or("no seedling") + ")");
     return *first;

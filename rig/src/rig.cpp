@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "hal/modbus_tcp/modbus_backend.hpp"
 #include "plant/dem/dem_plug_model.hpp"
 #include "plant/fault.hpp"
@@ -16,22 +16,22 @@ namespace rowfeed::rig {
 namespace {
 
 nlohmann::json optional_file(const std::string& path) {
-  return std::filesystem::exists(path) ? hal::load_json_file(path) : nlohmann::json::object();
+  return std::filesystem::exists(path) ? load_json_file(path) : nlohmann::json::object();
 }
 
 // plc.json: {"scan_period_ms": 1, "watchdog_ms": 150}; absent keys keep TaskConfig's defaults.
 firmware::TaskConfig task_config(const nlohmann::json& j, const std::string& origin) {
   firmware::TaskConfig t;
-  if (!j.is_object()) throw hal::ConfigError(origin + ": expected an object");
+  if (!j.is_object()) throw ConfigError(origin + ": expected an object");
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string& key = it.key();
     if (!key.empty() && key[0] == '_') continue;
     if (key != "scan_period_ms" && key != "watchdog_ms")
-      throw hal::ConfigError(origin + ": " + key + ": unknown key (expected scan_period_ms, watchdog_ms)");
+      throw ConfigError(origin + ": " + key + ": unknown key (expected scan_period_ms, watchdog_ms)");
     // 0.1 ms .. 1 s: the scan periods a PLC task is configured to; the plant's sub-step is 0.1 ms.
     if (!it->is_number() || !std::isfinite(it->get<double>()) || it->get<double>() < 0.1 ||
         it->get<double>() > 1000.0)
-      throw hal::ConfigError(origin + ": " + key + ": expected a number of ms in [0.1, 1000], got " + it->dump());
+      throw ConfigError(origin + ": " + key + ": expected a number of ms in [0.1, 1000], got " + it->dump());
     const auto d = hal::from_seconds(it->get<double>() * 1e-3);
     (key == "scan_period_ms" ? t.period : t.watchdog) = d;
   }
@@ -44,9 +44,9 @@ ConfigFolder ConfigFolder::load(const std::string& dir) {
   ConfigFolder c;
   c.dir = dir;
   c.symbols = hal::SymbolTable::load(c.file("symbols.json"));
-  c.sim_map = hal::load_json_file(c.file("sim.json"));
+  c.sim_map = load_json_file(c.file("sim.json"));
   const std::string machine = c.file("machine.json");
-  c.machine = plant::Machine::params_from_json(hal::load_json_file(machine), machine);
+  c.machine = plant::Machine::params_from_json(load_json_file(machine), machine);
   const std::string models = c.file("plant_models.json");
   c.plug_source.models = optional_file(models);
   c.plug_source.models_origin = models;
@@ -89,17 +89,17 @@ Rig::Rig(const ConfigFolder& config, const WorldChoice& world, const BackendChoi
     world_ = make_world(config, world, std::move(plug));
     sim_ = std::make_unique<hal::sim::SimBackend>(config.symbols, config.sim_map, *world_,
                                                   std::chrono::microseconds{100}, config.file("sim.json"));
-    if (auto s = sim_->init(); !s.ok()) throw hal::ConfigError("sim backend: " + s.message);
-    if (auto s = sim_->activate(); !s.ok()) throw hal::ConfigError("sim backend: " + s.message);
+    if (auto s = sim_->init(); !s.ok()) throw ConfigError("sim backend: " + s.message);
+    if (auto s = sim_->activate(); !s.ok()) throw ConfigError("sim backend: " + s.message);
     backend_ = sim_.get();
   } else if (backend.hal == "modbus") {
     if (!world.faults.empty())
-      throw hal::ConfigError("--fault: plant faults are injected on the plant-server, not over Modbus");
+      throw ConfigError("--fault: plant faults are injected on the plant-server, not over Modbus");
     const std::string map_path = backend.io_map.empty() ? config.file("io_map.json") : backend.io_map;
     modbus_ = std::make_unique<hal::modbus_tcp::ModbusBackend>(
         config.symbols, hal::modbus_tcp::IoMap::load(map_path), hal::modbus_tcp::Endpoint::parse(backend.endpoint),
         backend.lockstep, map_path);
-    if (auto s = modbus_->init(); s.error == hal::ErrorKind::config) throw hal::ConfigError(s.message);
+    if (auto s = modbus_->init(); s.error == hal::ErrorKind::config) throw ConfigError(s.message);
     // The server may still be starting: retry the first connection for a while.
     const auto give_up =
         std::chrono::steady_clock::now() + std::chrono::duration<double>(backend.connect_timeout_s);
@@ -112,7 +112,7 @@ Rig::Rig(const ConfigFolder& config, const WorldChoice& world, const BackendChoi
     if (!s.ok()) throw std::runtime_error("modbus backend: " + s.message);
     backend_ = modbus_.get();
   } else {
-    throw hal::ConfigError("--hal: unknown backend '" + backend.hal + "' (sim, modbus)");
+    throw ConfigError("--hal: unknown backend '" + backend.hal + "' (sim, modbus)");
   }
   image_ = std::make_unique<firmware::ProcessImage>(config.symbols);
   io_ = std::make_unique<firmware::IoBinding>(*backend_, *image_, feeder_axes());

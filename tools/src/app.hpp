@@ -6,7 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "rig/rig.hpp"
 
 namespace rowfeed::tools {

@@ -55,7 +55,7 @@ std::vector<CycleSample> one_cycle(const PlotOptions& o) {
                    st.vertical.position_mm, st.spread.position_mm, st.rod.rod_mm, st.claw.tip_z_mm,
                    st.claw.tip_gap_mm});
   }
-  if (auto a = sim.rig.alarms().first_active()) throw hal::ConfigError("plot: the run raised " + a->name);
+  if (auto a = sim.rig.alarms().first_active()) throw ConfigError("plot: the run raised " + a->name);
   return out;
 }
 
@@ -131,7 +131,7 @@ std::string timing_svg(const PlotOptions& o) {
 }
 
 nlohmann::json load_or_run(const PlotOptions& o, const std::vector<double>& rates) {
-  if (!o.from.empty()) return hal::load_json_file(o.from);
+  if (!o.from.empty()) return load_json_file(o.from);
   const rig::ConfigFolder config = config_folder(o.common);
   nlohmann::json j = {{"tray", o.tray_cells}, {"trays", o.trays}, {"rates", nlohmann::json::array()}};
   rig::CycleTestOptions t;
@@ -162,7 +162,7 @@ std::string pooled_rates_svg(const nlohmann::json& j, const std::string& from) {
     const auto& x = parent.at(name);
     for (const char* k : {"fraction", "lo", "hi"})
       if (!x.contains(k) || !x.at(k).is_number())
-        throw hal::ConfigError("plot rates: " + from + ": " + name + " has no number '" + k + "'");
+        throw ConfigError("plot rates: " + from + ": " + name + " has no number '" + k + "'");
     return &x;
   };
   struct Fig { const char* name; const char* label; const char* colour; double dx; };
@@ -218,7 +218,7 @@ std::string pooled_rates_svg(const nlohmann::json& j, const std::string& from) {
 std::string rates_svg(const PlotOptions& o) {
   const auto j = load_or_run(o, o.rates);
   if (!j.contains("rates") || !j.at("rates").is_array())
-    throw hal::ConfigError("plot rates: " + o.from + ": no 'rates' array");
+    throw ConfigError("plot rates: " + o.from + ": no 'rates' array");
   if (j.contains("runs") && !j.at("rates").empty() && j.at("rates").front().contains("pooled"))
     return pooled_rates_svg(j, o.from);
   Chart ch;
@@ -267,7 +267,7 @@ std::string traymap_svg(const PlotOptions& o) {
   const nlohmann::json* run = nullptr;
   for (const auto& r : j.at("rates"))
     if (!run || (o.rate > 0 && std::abs(r.at("rate_per_min").get<double>() - o.rate) < 1e-9)) run = &r;
-  if (!run || !run->contains("cells_detail")) throw hal::ConfigError("plot traymap: no cells_detail in the data");
+  if (!run || !run->contains("cells_detail")) throw rowfeed::ConfigError("plot traymap: no cells_detail in the data");
   int rows = 0, cols = 0, trays = 0;
   for (const auto& c : run->at("cells_detail")) {
     rows = std::max(rows, c.at("row").get<int>() + 1);
@@ -311,7 +311,7 @@ std::string make_plot(const CommonOptions& common, const std::string& kind, cons
   if (kind == "timing") return timing_svg(o);
   if (kind == "rates") return rates_svg(o);
   if (kind == "traymap") return traymap_svg(o);
-  throw hal::ConfigError("plot: unknown kind '" + kind + "' (needle, timing, rates, traymap)");
+  throw rowfeed::ConfigError("plot: unknown kind '" + kind + "' (needle, timing, rates, traymap)");
 }
 
 void register_plot(CLI::App& app) {

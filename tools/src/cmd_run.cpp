@@ -239,7 +239,7 @@ void register_run(CLI::App& app) {
       return;
     }
     if (o->keep_running && o->program != "feeder")
-      throw hal::ConfigError("--keep-running: only with --program feeder");
+      throw ConfigError("--keep-running: only with --program feeder");
     const int rc = o->program == "feeder" ? run_feeder(*o) : run_homing(*o);
     if (rc != 0) throw CLI::RuntimeError(rc);
   });

@@ -165,13 +165,13 @@ PlantServer::PlantServer(const PlantServerOptions& o) : impl_(std::make_unique<I
   const Endpoint ep = Endpoint::parse(o.listen);
   const bool loopback = ep.host.rfind("127.", 0) == 0 || ep.host == "localhost";
   if (!loopback && !o.allow_remote)
-    throw hal::ConfigError("--listen " + o.listen + ": not a loopback address (add --allow-remote to expose the plant)");
+    throw ConfigError("--listen " + o.listen + ": not a loopback address (add --allow-remote to expose the plant)");
   const rig::ConfigFolder config = config_folder(o.common);
   I.rig = std::make_unique<rig::Rig>(config, o.world);
   I.period = I.rig->task_config().period;  // plc.json: the controller must scan at the same
   I.map.check_covers(config.symbols, map_path);
   for (const auto& [name, b] : I.map.axes)
-    if (!I.rig->sim()->pulse_axis(name)) throw hal::ConfigError(map_path + ": axes." + name + ": the plant has no such axis");
+    if (!I.rig->sim()->pulse_axis(name)) throw ConfigError(map_path + ": axes." + name + ": the plant has no such axis");
   I.door = std::make_unique<hal::sim::SimBackdoor>(*I.rig->sim());
 
   int n_coils = kForceValue + 100, n_di = 1, n_hr = 1, n_ir = kScoreRegs + 12;

@@ -9,7 +9,7 @@
 #include <modbus/modbus.h>
 #include <spdlog/spdlog.h>
 
-#include "hal/config_error.hpp"
+#include "common/config_error.hpp"
 #include "hal/modbus_tcp/axis_block.hpp"
 
 namespace rowfeed::hal::modbus_tcp {

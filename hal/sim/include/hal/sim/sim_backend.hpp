@@ -22,6 +22,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -33,6 +34,10 @@
 #include "hal/symbol_table.hpp"
 #include "plant/machine.hpp"
 #include "plant/world.hpp"
+
+namespace rowfeed {
+class JsonReader;
+}
 
 namespace rowfeed::hal::sim {
 
@@ -111,7 +116,14 @@ class SimBackend : public hal::Backend {
 
  private:
   friend class SimBackdoor;
-  void configure();  // throws ConfigError
+  // configure() and its parts; each throws ConfigError naming origin_ and the key.
+  void configure();
+  void configure_inputs(JsonReader& section, std::set<std::string>& mapped);
+  void configure_analog_inputs(JsonReader& section, std::set<std::string>& mapped);
+  void configure_outputs(JsonReader& section, std::set<std::string>& mapped);
+  void configure_analog_outputs(JsonReader& section, std::set<std::string>& mapped);
+  void check_every_symbol_mapped(const JsonReader& top, const std::set<std::string>& mapped) const;
+  void configure_axes(JsonReader& section);
   bool read_source(const Source& s) const;
   bool reference_of(const Axis& a) const;
   void deliver_outputs(bool safe);
