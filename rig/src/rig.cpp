@@ -110,6 +110,11 @@ Rig::Rig(const ConfigFolder& config, const WorldChoice& world, const BackendChoi
       s = modbus_->activate();
     }
     if (!s.ok()) throw std::runtime_error("modbus backend: " + s.message);
+    if (backend.lockstep) {
+      // One read before the task starts: the server's period against ours (plc.json).
+      modbus_->read(hal::Duration{}, config.task.period);
+      if (modbus_->status().error == hal::ErrorKind::config) throw ConfigError(modbus_->status().message);
+    }
     backend_ = modbus_.get();
   } else {
     throw ConfigError("--hal: unknown backend '" + backend.hal + "' (sim, modbus)");

@@ -18,6 +18,18 @@ stop_server() { kill -TERM "$SRV"; wait "$SRV"; SRV=; }
 fail() { echo "FAIL: $*"; exit 1; }
 
 case "$CASE" in
+period)
+  # The server's plant steps by its plc.json period; a controller at another is refused (exit 2).
+  mkdir "$TMP/cfg2" && cp -r "$(dirname "$0")/../../config/." "$TMP/cfg2/"
+  printf '{"scan_period_ms": 2.0}\n' >"$TMP/cfg2/plc.json"
+  start_server --lockstep --config-dir "$TMP/cfg2"
+  "$BIN" run --hal modbus --endpoint "$EP" --lockstep --program homing --cycles 10 >"$TMP/mb.log" 2>"$TMP/mb.err"
+  rc=$?
+  cat "$TMP/mb.log" "$TMP/mb.err"
+  [ $rc -eq 2 ] || fail "a period mismatch exited $rc, not 2"
+  grep -q "steps its plant by 2000 us, this controller scans every 1000 us" "$TMP/mb.err" || fail "no period message"
+  [ "$(wc -l <"$TMP/mb.err")" -eq 1 ] || fail "more than one line on stderr"
+  echo "period: mismatch refused";;
 lockstep)
   "$BIN" run --hal sim --program feeder --tray 72 --seed 7 --score-out "$TMP/sim.json" >"$TMP/sim.log" || fail "sim run"
   start_server --lockstep

@@ -78,6 +78,11 @@ struct PlantServer::Impl {
       encode(s.commanded_speed_mm_s, b.format, little, r + 2 + n);
     }
     if (map.lockstep_ack) regs(map.lockstep_ack->table)[map.lockstep_ack->address] = step_ack;
+    if (map.lockstep_period) {
+      const auto us = static_cast<std::uint32_t>(std::chrono::duration_cast<std::chrono::microseconds>(period).count());
+      regs(map.lockstep_period->table)[map.lockstep_period->address] = static_cast<std::uint16_t>(us >> 16);
+      regs(map.lockstep_period->table)[map.lockstep_period->address + 1] = static_cast<std::uint16_t>(us);
+    }
     const plant::Score sc = rig->world()->score();
     const int v[] = {sc.cells,      sc.seedlings, sc.not_picked, sc.broken, sc.missed_cup, sc.success,
                      rig->world()->handling().rows_decided()};
@@ -190,6 +195,7 @@ PlantServer::PlantServer(const PlantServerOptions& o) : impl_(std::make_unique<I
   }
   if (I.map.lockstep_step) grow(n_hr, I.map.lockstep_step->address);
   if (I.map.lockstep_ack) grow(I.map.lockstep_ack->table == Table::input_register ? n_ir : n_hr, I.map.lockstep_ack->address);
+  if (I.map.lockstep_period) grow(n_ir, I.map.lockstep_period->address + 1);
   I.forced.assign(I.din_names.size(), 0);
   I.mb = modbus_mapping_new(n_coils, n_di, n_hr, n_ir);
   if (!I.mb) throw std::runtime_error("plant-server: cannot allocate the Modbus mapping");

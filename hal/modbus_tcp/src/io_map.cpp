@@ -202,7 +202,15 @@ IoMap IoMap::from_json(const nlohmann::json& j, const std::string& origin) {
     l->required({"step", "ack"});
     auto step = l->sub("step");
     auto ack = l->sub("ack");
+    auto period = l->sub("period");
     l->finish();
+    if (period) {
+      Point pe = read_point(*period);
+      period->finish();
+      if (pe.table != Table::input_register) period->fail("table", "needs input_register");
+      claim(pe, 2, *period);
+      m.lockstep_period = pe;
+    }
     Point st = read_point(*step);
     step->finish();
     Point ak = read_point(*ack);

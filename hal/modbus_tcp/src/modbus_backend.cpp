@@ -190,6 +190,8 @@ Status ModbusBackend::init() {
       I.axes.push_back(std::move(a));
     }
     if (map_.lockstep_ack) spans[map_.lockstep_ack->table].push_back({map_.lockstep_ack->address, 1});
+    if (lockstep_ && map_.lockstep_period)
+      spans[map_.lockstep_period->table].push_back({map_.lockstep_period->address, 2});
     // Merge into ranges: gaps up to 8 registers / 32 bits are read along rather than split.
     for (auto& [table, v] : spans) {
       std::sort(v.begin(), v.end());
@@ -259,7 +261,9 @@ void ModbusBackend::drop_link(const char* what) {
 
 void ModbusBackend::fail(ErrorKind kind, std::string why) {
   if (status_.state == State::error) return;
-  log()->error("modbus: {}", why);
+  // A configuration error is the caller's to report (one line, exit 2); faults at run time
+  // are logged as they happen.
+  if (kind != ErrorKind::config) log()->error("modbus: {}", why);
   status_ = Status::bad(kind, std::move(why));
 }
 
@@ -288,7 +292,7 @@ bool ModbusBackend::read_inputs() {
   return true;
 }
 
-void ModbusBackend::read(Duration, Duration) {
+void ModbusBackend::read(Duration, Duration period) {
   const auto now = Clock::now();
   const bool up = ensure_connected();
   // In error the inputs are still read once the link is back (a reset button on the device
@@ -320,6 +324,19 @@ void ModbusBackend::read(Duration, Duration) {
       s.commanded_position_mm = decode(regs + 2, a->block.format, little);
       s.commanded_speed_mm_s = decode(regs + 2 + n, a->block.format, little);
       a->latched = s;
+    }
+    if (lockstep_ && map_.lockstep_period) {
+      // The server steps its plant by its own period; a controller scanning at another one
+      // would run the firmware's timers against a plant that is faster or slower than they.
+      const auto at = map_.lockstep_period->address;
+      const std::uint32_t server_us = (static_cast<std::uint32_t>(I.reg(Table::input_register, at)) << 16) |
+                                      I.reg(Table::input_register, at + 1);
+      const auto ours_us = std::chrono::duration_cast<std::chrono::microseconds>(period).count();
+      if (server_us != 0 && ours_us > 0 && static_cast<std::int64_t>(server_us) != ours_us)
+        fail(ErrorKind::config, origin_ + ": lockstep: the plant-server at " + endpoint_.host + ":" +
+                                    std::to_string(endpoint_.port) + " steps its plant by " +
+                                    std::to_string(server_us) + " us, this controller scans every " +
+                                    std::to_string(ours_us) + " us (scan_period_ms in plc.json)");
     }
     if (map_.lockstep_ack) {
       ack_ = I.reg(map_.lockstep_ack->table, map_.lockstep_ack->address);

@@ -85,6 +85,9 @@ struct IoMap {
   std::map<std::string, AnalogPoint, std::less<>> analog_inputs, analog_outputs;
   std::map<std::string, AxisBlock, std::less<>> axes;
   std::optional<Point> lockstep_step, lockstep_ack;
+  /// Optional: two input registers where the lockstep server publishes the period it steps
+  /// its plant by, us (high word first); the client refuses to run at another scan period.
+  std::optional<Point> lockstep_period;
 
   /// Throws ConfigError naming `origin` and the key on a bad entry, a table that does not fit
   /// the direction (an output on a discrete input), or two symbols on one address.
