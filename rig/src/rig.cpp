@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "common/config_error.hpp"
+#include "common/json_reader.hpp"
 #include "hal/modbus_tcp/modbus_backend.hpp"
 #include "plant/dem/dem_plug_model.hpp"
 #include "plant/fault.hpp"
@@ -22,19 +23,14 @@ nlohmann::json optional_file(const std::string& path) {
 // plc.json: {"scan_period_ms": 1, "watchdog_ms": 150}; absent keys keep TaskConfig's defaults.
 firmware::TaskConfig task_config(const nlohmann::json& j, const std::string& origin) {
   firmware::TaskConfig t;
-  if (!j.is_object()) throw ConfigError(origin + ": expected an object");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    const std::string& key = it.key();
-    if (!key.empty() && key[0] == '_') continue;
-    if (key != "scan_period_ms" && key != "watchdog_ms")
-      throw ConfigError(origin + ": " + key + ": unknown key (expected scan_period_ms, watchdog_ms)");
-    // 0.1 ms .. 1 s: the scan periods a PLC task is configured to; the plant's sub-step is 0.1 ms.
-    if (!it->is_number() || !std::isfinite(it->get<double>()) || it->get<double>() < 0.1 ||
-        it->get<double>() > 1000.0)
-      throw ConfigError(origin + ": " + key + ": expected a number of ms in [0.1, 1000], got " + it->dump());
-    const auto d = hal::from_seconds(it->get<double>() * 1e-3);
-    (key == "scan_period_ms" ? t.period : t.watchdog) = d;
-  }
+  double period_ms = hal::to_seconds(t.period) * 1e3, watchdog_ms = hal::to_seconds(t.watchdog) * 1e3;
+  JsonReader r(j, origin);
+  // 0.1 ms .. 1 s: the periods a PLC's cyclic task is set to; the plant's sub-step is 0.1 ms.
+  r.read("scan_period_ms", period_ms, 0.1, 1000.0, "ms");
+  r.read("watchdog_ms", watchdog_ms, 0.1, 1000.0, "ms");
+  r.finish();
+  t.period = hal::from_seconds(period_ms * 1e-3);
+  t.watchdog = hal::from_seconds(watchdog_ms * 1e-3);
   return t;
 }
 

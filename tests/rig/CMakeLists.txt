@@ -1,0 +1,1 @@
+rowfeed_test(test_rig rowfeed_rig)

@@ -1,0 +1,77 @@
+// The rig: one reading of the configuration folder, plug models by name, the backend by
+// configuration, the task at the configured scan period.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include <unistd.h>
+
+#include "rig/rig.hpp"
+#include "sequences/homing.hpp"
+#include "support/config.hpp"
+
+using namespace rowfeed;
+namespace fs = std::filesystem;
+
+namespace {
+// config/ copied, with plc.json replaced by `plc` (none when empty).
+fs::path config_with_plc(const std::string& plc) {
+  const fs::path dir = fs::temp_directory_path() / ("rowfeed_rig_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::copy(ROWFEED_SOURCE_DIR "/config", dir, fs::copy_options::recursive);
+  fs::remove(dir / "plc.json");
+  if (!plc.empty()) std::ofstream(dir / "plc.json") << plc;
+  return dir;
+}
+}  // namespace
+
+TEST_CASE("plc.json sets the scan period and watchdog of every task the rig makes", "[rig]") {
+  CHECK(test::config().task.period == std::chrono::milliseconds(1));
+  const auto dir = config_with_plc(R"({"_note": "slower PLC", "scan_period_ms": 2.5, "watchdog_ms": 40})");
+  const auto c = rig::ConfigFolder::load(dir.string());
+  CHECK(c.task.period == std::chrono::microseconds(2500));
+  CHECK(c.task.watchdog == std::chrono::milliseconds(40));
+  rig::Rig r(c, rig::WorldChoice{});
+  sequences::HomingProgram homing(sequences::HomingPlan::feeder_default(), r.image(), r.io(), r.alarms());
+  auto task = r.make_task(homing);
+  task.run_scans(4);
+  CHECK(task.now() == std::chrono::microseconds(10000));
+  // The sim backend advances the plant by the same period: 25 sub-steps of 0.1 ms a scan.
+  CHECK(r.sim()->substeps() == 100);
+  // Absent: the defaults.
+  CHECK(rig::ConfigFolder::load(config_with_plc("").string()).task.period == std::chrono::milliseconds(1));
+  for (const char* bad : {R"({"scan_period_ms": 0})", R"({"scan_period_ms": 5000})", R"({"scan_perod_ms": 1})",
+                          R"({"watchdog_ms": "150"})", "[1]"}) {
+    INFO(bad);
+    CHECK_THROWS_WITH(rig::ConfigFolder::load(config_with_plc(bad).string()), Catch::Contains("plc.json"));
+  }
+  CHECK_THROWS_WITH(rig::ConfigFolder::load(config_with_plc(R"({"scan_perod_ms": 1})").string()),
+                    Catch::Contains("did you mean 'scan_period_ms'"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("plug models by name: analytic, dem, surrogate, and an unknown one named with the known", "[rig]") {
+  const auto names = rig::plug_models().names();
+  CHECK(names == std::vector<std::string>{"analytic", "dem", "surrogate"});
+  CHECK_THROWS_WITH(rig::plug_models().make("analitic", test::config().plug_source),
+                    Catch::Contains("unknown plug model 'analitic'") && Catch::Contains("analytic, dem, surrogate"));
+  rig::WorldChoice w;
+  w.plug = "surrogate";
+  CHECK(rig::make_world(test::config(), w)->plug().name() == "surrogate");
+}
+
+TEST_CASE("the backend is chosen by configuration, and an unknown one is refused", "[rig]") {
+  rig::BackendChoice b;
+  b.hal = "ethercat";
+  CHECK_THROWS_WITH(rig::Rig(test::config(), rig::WorldChoice{}, b), Catch::Contains("unknown backend 'ethercat'"));
+  rig::Rig sim(test::config(), rig::WorldChoice{});
+  CHECK(sim.sim() != nullptr);
+  CHECK(sim.world() != nullptr);
+  CHECK(sim.modbus() == nullptr);
+  // Plant faults live in the world: with the Modbus backend they belong to the plant-server.
+  b.hal = "modbus";
+  rig::WorldChoice faulty;
+  faulty.faults = {"h_home:stuck_off"};
+  CHECK_THROWS_WITH(rig::Rig(test::config(), faulty, b), Catch::Contains("plant-server"));
+}
