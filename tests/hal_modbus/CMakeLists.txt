@@ -1,4 +1,4 @@
-rowfeed_test(hal_modbus rowfeed_tools rowfeed_hal_modbus)
+rowfeed_test(hal_modbus rowfeed_plant_server rowfeed_hal_modbus)
 # End-to-end over loopback TCP: the rowfeed binary as plant-server and as client.
 foreach(case lockstep realtime mbpoll pymodbus killed restart)
   add_test(NAME hal_modbus:plant_link:${case}

@@ -16,7 +16,7 @@
 #include "common/config_error.hpp"
 #include "hal/modbus_tcp/axis_block.hpp"
 #include "hal/modbus_tcp/modbus_backend.hpp"
-#include "plant_server.hpp"
+#include "tools/plant_server/plant_server.hpp"
 
 using namespace rowfeed;
 using namespace rowfeed::hal::modbus_tcp;
@@ -52,7 +52,7 @@ struct ServerThread {
 
 tools::PlantServerOptions server_options(int port, bool lockstep) {
   tools::PlantServerOptions o;
-  o.common.config_dir = kConfig;
+  o.config_dir = kConfig;
   o.listen = "127.0.0.1:" + std::to_string(port);
   o.lockstep = lockstep;
   return o;

@@ -1,7 +1,7 @@
 #pragma once
 // Options every test that builds a rig or a tool session starts from: the repo's config
 // folder, logging off.
-#include "app.hpp"
+#include "tools/cli/app.hpp"
 #include "support/config.hpp"
 
 namespace rowfeed::test {

@@ -8,7 +8,7 @@
 
 #include "rig/cycle_test.hpp"
 #include "common/config_error.hpp"
-#include "pick_record.hpp"
+#include "tools/reports/pick_record.hpp"
 #include "support/options.hpp"
 
 using namespace rowfeed;

@@ -12,7 +12,8 @@
 
 #include <unistd.h>
 
-#include "plot_svg.hpp"
+#include "tools/cli/make_plot.hpp"
+#include "tools/reports/plot_svg.hpp"
 
 using namespace rowfeed::tools;
 

@@ -14,10 +14,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "atomic_file.hpp"
-#include "commands.hpp"
-#include "plot_svg.hpp"
-#include "seed_study.hpp"
+#include "tools/reports/atomic_file.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/cli/make_plot.hpp"
+#include "tools/reports/plot_svg.hpp"
+#include "tools/reports/seed_study.hpp"
 
 using namespace rowfeed::tools;
 using Catch::Matchers::WithinAbs;

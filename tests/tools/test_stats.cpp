@@ -1,7 +1,7 @@
 // Wilson score intervals and Fisher's exact test against values worked by hand.
 #include <catch2/catch.hpp>
 
-#include "stats.hpp"
+#include "tools/reports/stats.hpp"
 
 using namespace rowfeed::tools::stats;
 using Catch::Matchers::WithinAbs;

@@ -8,13 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "stepper_session.hpp"
+#include "tools/stepper/stepper_session.hpp"
 
 using namespace rowfeed::tools;
 
 namespace {
-
-using rowfeed::test::common;
 
 std::vector<std::string> lines(const std::string& text) {
   std::vector<std::string> v;
@@ -43,7 +41,7 @@ double status_time(const std::string& status) {
 }  // namespace
 
 TEST_CASE("stepper script: break, force a limit switch, supervision alarm, ack, reset, continue") {
-  StepperSession s(common(), {});
+  StepperSession s(rowfeed::test::config(), {});
   std::istringstream script(R"(write Q_LAMP_FAULT 1
 scan
 start
@@ -137,7 +135,7 @@ steps
 }
 
 TEST_CASE("stepper: names complete by unique prefix, unknown names get the nearest") {
-  StepperSession s(common(), {});
+  StepperSession s(rowfeed::test::config(), {});
   CHECK(s.execute("xyzzy") == "unknown command 'xyzzy'; nearest: why, scan, next\n");
   CHECK(s.execute("st") == "ambiguous command 'st': steps, start, stop\n");
   CHECK(s.execute("force I_NOPE 1").rfind("unknown signal 'I_NOPE'; nearest: ", 0) == 0);
@@ -155,7 +153,7 @@ TEST_CASE("stepper: names complete by unique prefix, unknown names get the neare
 }
 
 TEST_CASE("stepper: break when a signal takes a value") {
-  StepperSession s(common(), {});
+  StepperSession s(rowfeed::test::config(), {});
   s.execute("start");
   CHECK(s.execute("break when AI_ROD_MM > 25").rfind("break 1: when AI_ROD_MM>25\n", 0) == 0);
   const auto out = lines(s.execute("run"));

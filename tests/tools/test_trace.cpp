@@ -13,8 +13,9 @@
 
 #include <unistd.h>
 
-#include "stepper_session.hpp"
-#include "trace_recorder.hpp"
+#include "support/config.hpp"
+#include "tools/stepper/stepper_session.hpp"
+#include "tools/reports/trace_recorder.hpp"
 
 using namespace rowfeed::tools;
 
@@ -86,13 +87,6 @@ std::vector<Transition> parse_sigrok_vcd(const std::string& path) {
   return out;
 }
 
-CommonOptions common() {
-  CommonOptions c;
-  c.config_dir = ROWFEED_SOURCE_DIR "/config";
-  c.log_level = "off";
-  return c;
-}
-
 }  // namespace
 
 TEST_CASE("trace: a row with a force, in VCD, CSV and JSON Lines, sigrok-cli reads the VCD back") {
@@ -104,7 +98,7 @@ TEST_CASE("trace: a row with a force, in VCD, CSV and JSON Lines, sigrok-cli rea
   std::vector<TraceEvent> all;
   std::size_t sampled_from = 0;  // first plant-sample channel: horizontal, vertical, spread, rod, tip z, gap
   {
-    StepperSession s(common(), {});
+    StepperSession s(rowfeed::test::config(), {});
     TraceRecorder rec(s.sim().rig.image(), 100.0);
     sampled_from = s.sim().rig.config().symbols.symbols().size();
     REQUIRE(rec.channels().at(sampled_from + 3).name == "rod_mm");

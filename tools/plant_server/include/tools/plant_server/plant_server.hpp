@@ -1,0 +1,64 @@
+#pragma once
+/// \file `rowfeed plant-server`: the simulated machine (SimBackend, its PulseGenerators as
+/// the remote motion controller) behind a libmodbus TCP server exposing the I/O map.
+///
+/// Wall-clock mode: the plant advances one period per period of steady time. Lockstep: it
+/// advances one period only when the step-request register changes, then acknowledges it
+/// (ack = step) before the next request is served, so a lockstep run is deterministic.
+/// Writes to addresses that are not outputs get ILLEGAL_DATA_ADDRESS; more than max_clients
+/// connections are closed at once; a connection that sends a partial frame is dropped after
+/// the byte timeout, one that sends nothing after idle_timeout_ms.
+///
+/// Simulation back door (not part of the I/O map): coil 1000 + i forces the i-th digital
+/// input of the map (in symbol-name order) to the value of coil 1100 + i. Score counts are
+/// input registers 1000..1006 (cells, seedlings, not_picked, broken, missed_cup, success,
+/// rows_decided), scans served at 1010..1011 (u32, high word first).
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "rig/rig.hpp"
+#include "hal/modbus_tcp/io_map.hpp"
+#include "hal/modbus_tcp/modbus_backend.hpp"
+
+namespace rowfeed::tools {
+
+struct PlantServerOptions {
+  std::string config_dir;  ///< the configuration folder (io_map.json, symbols.json, ...)
+  std::string listen = "127.0.0.1:1502";
+  std::string io_map;  ///< empty: config/io_map.json
+  rig::WorldChoice world;
+  bool lockstep = false;
+  bool allow_remote = false;  ///< bind to a non-loopback address
+  int max_clients = 4;
+  /// A connection that sends no complete request for this long (wall clock) is closed, so a
+  /// silent or half-open client cannot hold a slot for ever. ms, > 0.
+  int idle_timeout_ms = 10000;
+};
+
+class PlantServer {
+ public:
+  /// Builds the plant and binds the socket; throws ConfigError on a bad map or address
+  /// and std::runtime_error when the port cannot be bound.
+  explicit PlantServer(const PlantServerOptions& o);
+  ~PlantServer();
+  /// Serves until `stop` is true (checked at least every 10 ms).
+  void serve(const std::atomic<bool>& stop);
+  /// The port actually bound (useful with port 0... libmodbus needs a fixed one).
+  int port() const;
+  nlohmann::json score_json() const;
+  std::uint64_t steps() const;
+  /// Connections closed for silence (idle_timeout_ms).
+  std::uint64_t idle_closed() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+
+}  // namespace rowfeed::tools
