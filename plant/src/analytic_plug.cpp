@@ -98,7 +98,7 @@ PickOutcome AnalyticPlugModel::pick(const PickConditions& c, const Seedling& s) 
   const double depth = std::max(0.0, deepest->tip_depth_mm);
   const double x_tip = std::max(0.0, entry_gap - deepest->tip_gap_mm);
 
-  // Grip, seed 001 eq. 13, with the plug's stiffness scaled by its roots.
+  // Grip, TIAN et al. 2023 eq. 13, with the plug's stiffness scaled by its roots.
   const double f_plug = s.root_binding * plug_mean_compression_force_n(x_tip);
   const double s_j = p_.grip_area_per_mm_mm2 * depth;
   out.grip_force_n = grip_force_n(f_plug, s_j, deepest->needle_angle_deg, p_.friction, p_.compressed_area_mm2);
@@ -113,7 +113,7 @@ PickOutcome AnalyticPlugModel::pick(const PickConditions& c, const Seedling& s) 
   const double dm = (s.moisture_pct - p_.best_moisture_pct) / p_.moisture_width_pct;
   const double strength = s.root_binding * std::max(0.2, 1.0 - 0.5 * dm * dm) *
                           std::max(0.3, 1.0 + p_.strength_cv * z_strength);
-  // The plug fills its cell to about the rim; seed 000's 72-cell plugs stand 43.27-44.65 mm.
+  // The plug fills its cell to about the rim; HU et al. 2022's 72-cell plugs stand 43.27-44.65 mm.
   const double plug_h = c.cell_depth_mm - (44.0 - p_.plug_height_mm) +
                        p_.plug_height_spread_mm * (2.0 * u_height - 1.0);
   const double floor_gap = plug_h - depth;

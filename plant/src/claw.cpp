@@ -70,7 +70,7 @@ NeedlePose needle_pose(const ClawDesign& d, double stroke_mm) {
   return p;
 }
 
-namespace seed000 {
+namespace hu2022 {
 
 double recurdyn_step(double time_s, double t0_s, double h0, double t1_s, double h1) {
   if (time_s <= t0_s) return h0;
@@ -99,11 +99,12 @@ double finger_tip_distance_mm(double clamp_stroke_mm, double full_stroke_mm) {
 }
 
 Table3Row table3(int depth_mm) {
-  // seed 000 Table 3: ramp and clamp-start times per insertion depth 27..36 mm.
+  // HU et al. 2022 Table 3: ramp and clamp-start times per insertion depth 27..36 mm.
   static constexpr double ramp[] = {0.168, 0.171, 0.175, 0.179, 0.182, 0.186, 0.189, 0.193, 0.196, 0.200};
   static constexpr double clamp[] = {0.071, 0.075, 0.079, 0.082, 0.086, 0.089, 0.093, 0.096, 0.100, 0.104};
   if (depth_mm < 27 || depth_mm > 36)
-    throw rowfeed::ConfigError("seed 000 Table 3: insertion depth expected 27..36 mm, got " + std::to_string(depth_mm));
+    throw rowfeed::ConfigError("HU et al. 2022 Table 3: insertion depth expected 27..36 mm, got " +
+                               std::to_string(depth_mm));
   const auto i = static_cast<std::size_t>(depth_mm - 27);
   Table3Row r;
   r.depth_mm = depth_mm;
@@ -128,5 +129,5 @@ double clamp_mm(const Table3Row& row, double time_s) {
 
 double clamp_displacement_mm(double time_s) { return clamp_mm(table3(34), time_s); }
 
-}  // namespace seed000
+}  // namespace hu2022
 }  // namespace rowfeed::plant

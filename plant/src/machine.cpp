@@ -53,11 +53,11 @@ constexpr std::array<Target, 16> kTargets{{
 }  // namespace
 
 MachineParams::MachineParams() {
-  // Horizontal drive unit: the timing-belt module whose pull was measured (seed 001 §2.1).
+  // Horizontal drive unit: the timing-belt module whose pull was measured (TIAN et al. 2023 §2.1).
   horizontal.belt.carriage_mass_kg = 6.0;  // arm + vertical unit + claws (assumption)
   // A 24/min cycle moves this 6 kg at ~1 g: a NEMA 34 class motor, 3 N m (assumption).
   horizontal.motor.holding_torque_n_m = 3.0;
-  horizontal.belt.load_force_n = 20.0;     // seed 001 §2.1: measured pull <= 20 N
+  horizontal.belt.load_force_n = 20.0;     // TIAN et al. 2023 §2.1: measured pull <= 20 N
   horizontal.belt.min_mm = -5.0;           // overtravel behind A
   horizontal.belt.max_mm = 710.0;          // last row of any tray is at <= 656.25 mm
   // Vertical drive unit: lifts the arm; + = down, so gravity pulls +.

@@ -8,7 +8,7 @@ namespace rowfeed::plant {
 
 SpreadParams::SpreadParams() {
   drive.belt.carriage_mass_kg = 1.0;  // replaced by the claws' effective mass in Spread()
-  drive.belt.load_force_n = 20.0;     // seed 001 §2.1: timing-belt module pull <= 20 N
+  drive.belt.load_force_n = 20.0;     // TIAN et al. 2023 §2.1: timing-belt module pull <= 20 N
   drive.belt.coulomb_friction_n = 2.0;
 }
 

@@ -19,7 +19,7 @@ TrayLayout tray_layout(int cells) {
   }
   t.row_pitch_mm = t.length_mm / t.rows;
   if (cells == 72) {
-    t.cell_top_mm = 42.0;  // SPEC §2 (seed 000 plug: top 41.89-42.14, bottom 18.16-18.92, height 43.27-44.65)
+    t.cell_top_mm = 42.0;  // SPEC §2 (HU 2022 plug: top 41.89-42.14, bottom 18.16-18.92, height 43.27-44.65)
     t.cell_bottom_mm = 18.5;
     t.cell_depth_mm = 44.0;
   } else {

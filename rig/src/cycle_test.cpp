@@ -200,7 +200,7 @@ plant::dem::SurrogateFitSpec machine_fit_spec(const ConfigFolder& config, double
     return c;
   };
   plant::dem::SurrogateFitSpec spec;
-  spec.axes = plant::dem::seed000_fit_spec().axes;
+  spec.axes = plant::dem::hu2022_fit_spec().axes;
   spec.axes[2] = {std::round(conditions(34.0, -4.0).insertion_speed_mm_s)};
   spec.conditions = [conditions](double depth_mm, double clamp_mm, double) {
     return conditions(depth_mm, clamp_mm);

@@ -37,7 +37,7 @@ TEST_CASE("json reader: an unknown key is named with the nearest known one", "[c
 }
 
 TEST_CASE("json reader: keys starting with '_' are notes", "[common]") {
-  const json j = {{"_note", "seed 001 §2.1"}, {"x", 2.0}, {"sub", {{"_about", 1}, {"y", 1}}}};
+  const json j = {{"_note", "TIAN et al. 2023 §2.1"}, {"x", 2.0}, {"sub", {{"_about", 1}, {"y", 1}}}};
   JsonReader r(j, "f.json");
   double x = 0;
   int y = 0;

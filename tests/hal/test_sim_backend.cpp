@@ -105,7 +105,7 @@ TEST_CASE("config/sim.json wires every symbol of config/symbols.json", "[sim][ba
   CHECK(b->pulse_axis("spread"));
   CHECK(b->pulse_axis("lateral") == nullptr);
   CHECK(b->activate().state == State::active);
-  // Pulses per mm are the machine's: 1600 microsteps / (pi * 45.48 mm) = 11.198 (seed 001).
+  // Pulses per mm are the machine's: 1600 microsteps / (pi * 45.48 mm) = 11.198 (TIAN et al. 2023).
   CHECK(b->generator("horizontal")->limits().pulses_per_mm == Approx(11.1985).epsilon(1e-4));
 }
 

@@ -19,7 +19,7 @@ using rowfeed::hal::sim::SimClock;
 using namespace std::chrono_literals;
 
 namespace {
-// 200 full steps x 8 microsteps per rev of a 45.48 mm pulley (seed 001 §2.1).
+// 200 full steps x 8 microsteps per rev of a 45.48 mm pulley (TIAN et al. 2023 §2.1).
 const double kPpm = 1600.0 / (M_PI * 45.48);
 const AxisLimits kLimits{kPpm, 1000.0, 5000.0};
 constexpr Duration kSub = 100us;
@@ -85,7 +85,7 @@ TEST_CASE("a long move is a trapezoid with the computed ramp and cruise", "[sim]
     CHECK_FALSE(g.status().busy);
     CHECK(g.pulses() == 2000);
   }
-  SECTION("seed 001's spread sizing: 371 mm in 1 s with 0.25 s ramps") {
+  SECTION("TIAN et al. 2023's spread sizing: 371 mm in 1 s with 0.25 s ramps") {
     // v = L / (1 - 0.25) = 494.67 mm/s, a = v / 0.25 s = 1978.7 mm/s^2.
     const double v = 371.0 / 0.75, a = v / 0.25;
     PulseGenerator g(kLimits);

@@ -11,7 +11,7 @@ using namespace rowfeed::plant;
 
 namespace {
 
-// The needle path of seed 001's claw for a full push-rod stroke started with the retracted
+// The needle path of TIAN et al. 2023's claw for a full push-rod stroke started with the retracted
 // tips `above_mm` above the plug (the arm stopped at C), then a 20 mm lift.
 PickConditions full_stroke_path(double above_mm, double stroke_mm = 49.0) {
   PickConditions c;
@@ -38,7 +38,7 @@ Seedling nominal() {
 
 }  // namespace
 
-TEST_CASE("seed 001 eq. 12: the plug's compression force", "[plant][plug][analytic]") {
+TEST_CASE("TIAN et al. 2023 eq. 12: the plug's compression force", "[plant][plug][analytic]") {
   CHECK(plug_compression_force_n(7.8) == Approx(17.168).epsilon(1e-4));
   CHECK(plug_compression_force_n(0.0) == Approx(-0.7548));
   // The mean over a linear profile equals the integral divided by x (Simpson, 1000 panels).
@@ -53,8 +53,9 @@ TEST_CASE("seed 001 eq. 12: the plug's compression force", "[plant][plug][analyt
   CHECK(plug_mean_compression_force_n(0.0) == 0.0);
 }
 
-TEST_CASE("seed 001 eq. 13: 7.8 mm of clamping deformation holds its 2.5 N", "[plant][plug][analytic]") {
-  // seed 001 §2.2.1: S_J = 160 mm^2 at 40 mm, alpha = 8.4 deg, mu = 0.5, S_Y = 1417.5 mm^2.
+TEST_CASE("TIAN et al. 2023 eq. 13: 7.8 mm of clamping deformation holds its 2.5 N",
+          "[plant][plug][analytic]") {
+  // TIAN et al. 2023 §2.2.1: S_J = 160 mm^2 at 40 mm, alpha = 8.4 deg, mu = 0.5, S_Y = 1417.5 mm^2.
   const auto fl = [](double x) { return grip_force_n(plug_compression_force_n(x), 160.0, 8.4, 0.5, 1417.5); };
   CHECK(fl(7.8) == Approx(2.483).margin(0.005));
   // Solve F_L(x) = 2.5 N by bisection: the paper's answer is 7.8 mm.
@@ -105,10 +106,10 @@ TEST_CASE("the analytic plug: grip from the needles' real convergence", "[plant]
   CHECK(ok.pull_out_force_n == Approx(1.9).margin(0.5));
 
   Seedling loose = nominal();
-  loose.root_binding = 0.3;  // a poorly rooted plug (seed 000: the cause of its pick failures)
+  loose.root_binding = 0.3;  // a poorly rooted plug (HU et al. 2022: the cause of its pick failures)
   CHECK_FALSE(m.pick(c, loose).lifted);
 
-  // Tips 3 mm from the floor tear the root mat: broken (seed 001: plugs damaged at 40 mm).
+  // Tips 3 mm from the floor tear the root mat: broken (TIAN et al. 2023: plugs damaged at 40 mm).
   const auto deep = m.pick(full_stroke_path(7.5), nominal());
   CHECK(deep.lifted);
   CHECK(deep.broken);
@@ -122,7 +123,8 @@ TEST_CASE("the analytic plug: grip from the needles' real convergence", "[plant]
   CHECK_FALSE(m.pick(c, empty).lifted);
 }
 
-TEST_CASE("success over depth rises then falls (seed 001's single-factor trend)", "[plant][plug][analytic]") {
+TEST_CASE("success over depth rises then falls (the single-factor trend of TIAN et al. 2023)",
+          "[plant][plug][analytic]") {
   AnalyticPlugModel m;
   const auto seedlings = draw_seedlings(tray_layout(72), SeedlingPopulation{}, 7, 0);
   auto success = [&](double above_mm) {
@@ -155,7 +157,7 @@ TEST_CASE("seedlings are drawn from the seed, tray by tray", "[plant][seedlings]
     CHECK(a[i].seed == b[i].seed);
   }
   CHECK(a[0].seed != other_tray[0].seed);
-  // Over many trays: empty cells near 3 % (seed 000: 138-141 of 144) and the means as set.
+  // Over many trays: empty cells near 3 % (HU et al. 2022: 138-141 of 144) and the means as set.
   int empty = 0, n = 0;
   double h = 0;
   for (int t = 0; t < 100; ++t)

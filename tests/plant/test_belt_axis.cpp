@@ -11,7 +11,7 @@ using namespace rowfeed::plant;
 
 namespace {
 constexpr double kDt = 1e-4;
-// seed 001 §2.1: 371 mm in ~1 s with 0.25 s start and stop ramps.
+// TIAN et al. 2023 §2.1: 371 mm in ~1 s with 0.25 s start and stop ramps.
 const test::Trapezoid kSpreadMove{371.0, 371.0 / 0.75, (371.0 / 0.75) / 0.25};
 
 DriveAxisParams spread_like() {

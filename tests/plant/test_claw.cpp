@@ -5,7 +5,7 @@
 
 using namespace rowfeed::plant;
 
-TEST_CASE("seed 001 eq. (14): H = 35 gives Z 89, beta 8.4, L 17.7", "[claw]") {
+TEST_CASE("TIAN et al. 2023 eq. (14): H = 35 gives Z 89, beta 8.4, L 17.7", "[claw]") {
   auto s = solve_claw_for_plate_gap(28.0, 2.0, 50.0, 4.0, 35.0);
   CHECK(s.needle_length_mm == Approx(89.0));
   CHECK(s.beta_deg == Approx(8.4).margin(0.01));
@@ -15,7 +15,7 @@ TEST_CASE("seed 001 eq. (14): H = 35 gives Z 89, beta 8.4, L 17.7", "[claw]") {
   CHECK(b.plate_gap_mm == Approx(35.0).margin(1e-9));
 }
 
-TEST_CASE("seed 001 Table 1: Z for beta 10..6 deg", "[claw]") {
+TEST_CASE("TIAN et al. 2023 Table 1: Z for beta 10..6 deg", "[claw]") {
   const double beta[] = {10, 9, 8, 7, 6};
   const double z[] = {74.86, 83.10, 93.41, 106.67, 124.37};
   for (int i = 0; i < 5; ++i) {
@@ -49,8 +49,8 @@ TEST_CASE("linkage vs push-rod stroke", "[claw]") {
   CHECK(needle_pose(d, -5.0).tip_gap_mm == Approx(open.tip_gap_mm));
 }
 
-TEST_CASE("RecurDyn STEP: ends, midpoint, clamping", "[claw][seed000]") {
-  using seed000::recurdyn_step;
+TEST_CASE("RecurDyn STEP: ends, midpoint, clamping", "[claw][hu2022]") {
+  using hu2022::recurdyn_step;
   CHECK(recurdyn_step(0.0, 0.0, 0.0, 0.193, -54.0) == 0.0);
   CHECK(recurdyn_step(0.193, 0.0, 0.0, 0.193, -54.0) == -54.0);
   CHECK(recurdyn_step(0.0965, 0.0, 0.0, 0.193, -54.0) == Approx(-27.0));
@@ -60,8 +60,8 @@ TEST_CASE("RecurDyn STEP: ends, midpoint, clamping", "[claw][seed000]") {
   CHECK(recurdyn_step(9.0, 0.0, 10.0, 1.0, 20.0) == 20.0);
 }
 
-TEST_CASE("seed 000 Table 3 motion expressions", "[claw][seed000]") {
-  using namespace seed000;
+TEST_CASE("HU et al. 2022 Table 3 motion expressions", "[claw][hu2022]") {
+  using namespace hu2022;
   CHECK(insertion_34mm(0.193, 0.296) == Approx(-54.0));
   CHECK(insertion_34mm(0.25, 0.296) == Approx(-54.0));
   CHECK(insertion_34mm(0.296 + 0.193, 0.296) == Approx(0.0).margin(1e-12));
@@ -77,14 +77,14 @@ TEST_CASE("seed 000 Table 3 motion expressions", "[claw][seed000]") {
   CHECK(table3(27).ramp_s == 0.168);
   CHECK(table3(36).stroke_mm == 56.0);
   CHECK_THROWS_AS(table3(40), rowfeed::ConfigError);
-  // the mean insertion speed: 54 mm in 0.193 s = 280 mm/s (seed 000 I_v)
+  // the mean insertion speed: 54 mm in 0.193 s = 280 mm/s (HU et al. 2022 I_v)
   CHECK(54.0 / 0.193 == Approx(280.0).margin(0.5));
   CHECK(finger_tip_distance_mm(0.0) == kFingerTipOpenMm);
   CHECK(finger_tip_distance_mm(50.0) == Approx(kFingerTipClosedMm));
 }
 
-TEST_CASE("seed 000 eq. (1) with Table 2", "[claw][seed000]") {
-  auto e = seed000::evaluate_eq1(seed000::FingerClaw{});
+TEST_CASE("HU et al. 2022 eq. (1) with Table 2", "[claw][hu2022]") {
+  auto e = hu2022::evaluate_eq1(hu2022::FingerClaw{});
   // tan a = (34 - 30) / (2 * 92.5)
   CHECK(e.alpha_open_deg == Approx(1.2386).margin(1e-3));
   // tan 11 deg = 4 / (2 H2')

@@ -210,7 +210,7 @@ TEST_CASE("bad machine config names the key", "[machine][config]") {
   // Unknown keys are named with the nearest known one; '_' keys are notes.
   CHECK_THROWS_WITH(Machine::params_from_json(json{{"rod", {{"stroke", 40}}}}, "m.json"),
                     Catch::Contains("m.json: rod.stroke: unknown key 'stroke' (did you mean 'stroke_mm'?)"));
-  CHECK_NOTHROW(Machine::params_from_json(json{{"_note", "x"}, {"rod", {{"_source", "seed 001"}}}}, "m.json"));
+  CHECK_NOTHROW(Machine::params_from_json(json{{"_note", "x"}, {"rod", {{"_source", "TIAN 2023"}}}}, "m.json"));
   // a partial file keeps every other default
   auto p = Machine::params_from_json(json{{"vertical", {{"belt", {{"carriage_mass_kg", 2.5}}}}}}, "m.json");
   CHECK(p.vertical.belt.carriage_mass_kg == 2.5);

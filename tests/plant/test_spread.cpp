@@ -12,7 +12,7 @@ constexpr double kDt = 1e-4;
 }
 
 TEST_CASE("spread travel per tray: (n-1) * (cup pitch - tray pitch)", "[spread]") {
-  CHECK(Spread(SpreadParams{}, 8, 32.0).max_travel_mm() == Approx(371.0));  // seed 001 L_S
+  CHECK(Spread(SpreadParams{}, 8, 32.0).max_travel_mm() == Approx(371.0));  // TIAN et al. 2023 L_S
   CHECK(Spread(SpreadParams{}, 7, 37.0).max_travel_mm() == Approx(288.0));
   CHECK(Spread(SpreadParams{}, 6, 43.0).max_travel_mm() == Approx(210.0));
   Spread s(SpreadParams{}, 8, 32.0);
@@ -23,7 +23,7 @@ TEST_CASE("spread travel per tray: (n-1) * (cup pitch - tray pitch)", "[spread]"
 TEST_CASE("128 cells: 371 mm spread in ~1 s to the cup pitch, then gathered again", "[spread]") {
   Spread s(SpreadParams{}, 8, 32.0);
   const double v = 371.0 / 0.75;
-  test::Trapezoid open{371.0, v, v / 0.25};  // seed 001 §2.1: 1 s, 0.25 s ramps
+  test::Trapezoid open{371.0, v, v / 0.25};  // TIAN et al. 2023 §2.1: 1 s, 0.25 s ramps
   double t = 0.0;
   double open_at = -1.0;
   for (; t < 1.3; t += kDt) {

@@ -48,14 +48,14 @@ PlugSetup strongly_rooted() {
 }
 
 plant::PickConditions short_pick(double lift_mm = 50.0) {
-  plant::PickConditions c = seed000_conditions(72, 34.0, 4.0);
-  c.path = seed000_path(34.0, 4.0, 280.0, 11.0, lift_mm);
+  plant::PickConditions c = hu2022_conditions(72, 34.0, 4.0);
+  c.path = hu2022_path(34.0, 4.0, 280.0, 11.0, lift_mm);
   return c;
 }
 }  // namespace
 
 TEST_CASE("Rayleigh time of the smallest peer particle (r = 0.5 mm) is 3.82e-5 s") {
-  // pi r sqrt(rho/G) / (0.1631 nu + 0.8766) with seed 000 Table 6: 3.82e-5 s (peers' README).
+  // pi r sqrt(rho/G) / (0.1631 nu + 0.8766) with HU et al. 2022 Table 6: 3.82e-5 s (peers' README).
   CHECK(rayleigh_time_s(0.5e-3, Material{}) == Approx(3.82e-5).epsilon(0.002));
   CHECK(DemParams{}.particle.youngs_pa() == Approx(3.98e6).epsilon(0.001));
 }
@@ -420,7 +420,7 @@ TEST_CASE("DEM params from JSON name the bad key") {
                     Catch::Contains("particle.poisson") && Catch::Contains("number"));
   CHECK_THROWS_WITH(dem_params_from_json({{"particle", {{"poison", 0.3}}}}, "dem.json"),
                     Catch::Contains("dem.json: particle.poison: unknown key 'poison' (did you mean 'poisson'?)"));
-  CHECK(dem_params_from_json({{"_source", "seed 000"}, {"particle", {{"_note", 1}, {"poisson", 0.3}}}}).particle.poisson ==
+  CHECK(dem_params_from_json({{"_source", "HU 2022"}, {"particle", {{"_note", 1}, {"poisson", 0.3}}}}).particle.poisson ==
         0.3);
 }
 

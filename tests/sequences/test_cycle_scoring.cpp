@@ -1,5 +1,5 @@
 // The cycle test end to end: the feeder program on the simulated machine, every seedling
-// scored by the plant. Targets from seed 000 Table 7 (72-cell cucumber, 2 trays per rate):
+// scored by the plant. Targets from HU et al. 2022 Table 7 (72-cell cucumber, 2 trays per rate):
 // S = 99.28 / 97.86 / 96.45 % at 16 / 20 / 24 picks per minute.
 #include <catch2/catch.hpp>
 
@@ -27,7 +27,7 @@ TEST_CASE("72-cell, 2 trays, seed 1: the trial's pattern", "[cycletest]") {
     CHECK_FALSE(r->alarm);
     CHECK(r->cells == 144);
     CHECK(r->rows == 24);
-    // seed 000: 138-141 of 144 cells held a seedling; ours are drawn at 3 % empty.
+    // HU et al. 2022: 138-141 of 144 cells held a seedling; ours are drawn at 3 % empty.
     CHECK(r->seedlings >= 134);
     CHECK(r->seedlings <= 144);
     CHECK(r->success_pct >= 96.0);

@@ -194,7 +194,7 @@ TEST_CASE("recipes are checked field by field", "[feeder][recipe]") {
   j = nlohmann::json::parse(R"({"insertion_depth_mm": 34, "clamp_start_mm": -18})");
   REQUIRE_THROWS_WITH(sequences::Recipe::from_json(j, "r.json"), Catch::Contains("50 mm"));
   // '_' keys are notes, at the top and in a motion.
-  j = nlohmann::json::parse(R"({"_note": "as tray72", "horizontal": {"_why": "seed 001", "speed_mm_s": 900}})");
+  j = nlohmann::json::parse(R"({"_note": "as tray72", "horizontal": {"_why": "TIAN 2023", "speed_mm_s": 900}})");
   CHECK(sequences::Recipe::from_json(j, "r.json").horizontal.speed_mm_s == 900);
   j = nlohmann::json::parse(R"({"vertical": {"sped_mm_s": 900}})");
   REQUIRE_THROWS_WITH(sequences::Recipe::from_json(j, "r.json"),

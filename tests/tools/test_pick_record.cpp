@@ -62,7 +62,7 @@ TEST_CASE("cycletest picks: one record per seedling, with the claw's own path", 
     CHECK(path.back().lift_mm > 0.9 * deepest);
     CHECK(path.back().tip_depth_mm - path.back().lift_mm < 0.0);
     CHECK(path.back().tip_depth_mm - path.back().lift_mm > -1.0);
-    // Seed 001 eq. (14): the tips close to A = 2 mm at the full 50 mm stroke; the recipe stops
+    // TIAN et al. 2023 eq. (14): the tips close to A = 2 mm at the full 50 mm stroke; the recipe stops
     // the rod 0.5 mm early (rod_coast_mm), so they stay a little apart.
     CHECK(closest > 2.0);
     CHECK(closest < 2.5);
@@ -199,7 +199,7 @@ TEST_CASE("machine fit paths: the recorded path has the node's depth and clamp s
   REQUIRE(spec.axes[2].size() == 1);
   CHECK(spec.axes[2][0] > 150.0);  // the push rod's mean speed over the stroke, mm/s
   CHECK(spec.axes[2][0] < 260.0);  // below its no-load 250 mm/s plus rounding
-  // Stroke = depth - clamp start: 48 mm nearly closes the claw (seed 001 eq. 14: A = 2 mm at
+  // Stroke = depth - clamp start: 48 mm nearly closes the claw (TIAN et al. 2023 eq. 14: A = 2 mm at
   // the full 50 mm); 26 mm leaves it half open.
   const auto deep = spec.conditions(36.0, -12.0, 0.0);
   CHECK(deep.insertion_depth_mm == Approx(36.0).margin(0.05));

@@ -84,7 +84,7 @@ steps
   CHECK(r.at(0) == "stopped: break 1: step RELEASE active");
   CHECK(r.at(1).find("| RELEASE (0.000 s) |") != std::string::npos);
   const double t_release = status_time(r.at(1));
-  // The rod reached its end switch before the drop: it is extended (50 mm stroke, seed 001).
+  // The rod reached its end switch before the drop: it is extended (50 mm stroke, TIAN et al. 2023).
   CHECK(r.at(1).find("AI_ROD_MM 0->50") != std::string::npos);
 
   r = reply(out, "steps");

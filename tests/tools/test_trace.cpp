@@ -139,7 +139,7 @@ TEST_CASE("trace: a row with a force, in VCD, CSV and JSON Lines, sigrok-cli rea
   };
   CHECK(count_lines(csv) == all.size() + 1);
   CHECK(count_lines(jsonl) == all.size() + 1);
-  // Plant samples at 100 Hz of simulated time only; the rod reaches its 50 mm stroke (seed 001).
+  // Plant samples at 100 Hz of simulated time only; the rod reaches its 50 mm stroke (TIAN et al. 2023).
   double rod_max = 0;
   for (const auto& e : all)
     if (e.channel >= sampled_from) {

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RowFeed's DEM vs LIGGGHTS 3.8 (Debian package `liggghts`) on the same problem, same session:
 # one 72-cell plug-tray cell (inverted frustum 18.5 / 42 mm, 44 mm deep), ~11,600 spheres of
-# radius uniform 0.5-1.0 mm, seed 000 Table 6 particle (G 1.597 MPa, nu 0.246, 793.85 kg/m^3),
+# radius uniform 0.5-1.0 mm, HU et al. 2022 Table 6 particle (G 1.597 MPa, nu 0.246, 793.85 kg/m^3),
 # hertz + history + sjkr (2e4 J/m^3) + cdt (0.05), e 0.2 / mu 0.65 particle-particle,
 # e 0.4 / mu 0.441 particle-wall, dt = 2e-6 s, skin 0.2 mm; the settled plug resting in the cell.
 # (The same problem as /work/shared/bench/dem-peers, with its own input deck written here.)

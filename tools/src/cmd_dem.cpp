@@ -112,7 +112,7 @@ void run_fit(const DemOptions& o) {
   const auto t0 = Clock::now();
   if (o.variants < 1 || o.variants > 16)
     throw ConfigError("dem: --variants: expected 1..16, got " + std::to_string(o.variants));
-  const dem::SurrogateFitSpec spec = o.machine_paths ? rig::machine_fit_spec(config_folder(o.common), o.rate_per_min) : dem::seed000_fit_spec();
+  const dem::SurrogateFitSpec spec = o.machine_paths ? rig::machine_fit_spec(config_folder(o.common), o.rate_per_min) : dem::hu2022_fit_spec();
   const dem::SurrogateFit fit = dem::fit_surrogate(mo, o.variants, 12, spec);
   nlohmann::json j = fit.to_json();
   j["tray"] = 72;
@@ -202,7 +202,7 @@ void run_dem(const DemOptions& o) {
   if (o.compress_mm <= 0) {  // refuse bad pick input before paying for the filling
     if (!o.depth_mm || !o.clamp_start_mm)
       throw rowfeed::ConfigError("dem: --depth and --clamp-start are required (mm)");
-    (void)dem::seed000_path(*o.depth_mm, *o.clamp_start_mm, o.speed_mm_s);
+    (void)dem::hu2022_path(*o.depth_mm, *o.clamp_start_mm, o.speed_mm_s);
   }
   dem::PackingCache cache(packing_cache_dir(o.cache_dir));
   auto t0 = Clock::now();
@@ -223,7 +223,7 @@ void run_dem(const DemOptions& o) {
     t0 = Clock::now();
     const auto curve = dem::compression_test(setup, o.compress_mm);
     nlohmann::json j = nlohmann::json::array();
-    std::printf("x_mm  dem_force_n  measured_force_n (seed 001 F(x))\n");
+    std::printf("x_mm  dem_force_n  measured_force_n (TIAN et al. 2023 F(x))\n");
     for (auto [x, f] : curve) {
       const double fm = 0.0650 * x * x * x - 0.6742 * x * x + 3.6020 * x - 0.7548;
       std::printf("%5.2f  %10.4f  %10.4f\n", x, f, fm);
@@ -233,7 +233,7 @@ void run_dem(const DemOptions& o) {
     if (!o.json_path.empty()) write_json(o.json_path, {{"compression", j}});
     return;
   }
-  plant::PickConditions c = dem::seed000_conditions(o.tray, *o.depth_mm, *o.clamp_start_mm, o.speed_mm_s);
+  plant::PickConditions c = dem::hu2022_conditions(o.tray, *o.depth_mm, *o.clamp_start_mm, o.speed_mm_s);
   if (!o.vtk_dir.empty()) {
     create_vtk_dir(o.vtk_dir);
     setup.vtk_dir = o.vtk_dir;
@@ -341,7 +341,7 @@ void bench_dem(const BenchDemOptions& o) {
   double pick_wall = 0.0;
   std::uint64_t pick_steps = 0;
   if (!o.peer && !o.no_pick) {
-    auto c = dem::seed000_conditions(72, 34.0, 4.0);
+    auto c = dem::hu2022_conditions(72, 34.0, 4.0);
     t0 = Clock::now();
     const auto res = dem::run_pick(setup, c);
     pick_wall = seconds_since(t0);
@@ -357,7 +357,7 @@ void bench_dem(const BenchDemOptions& o) {
 
 void register_dem_commands(CLI::App& app) {
   auto o = std::make_shared<DemOptions>();
-  auto* cmd = app.add_subcommand("dem", "one plug pick in the reduced DEM model (seed 000 claw path)");
+  auto* cmd = app.add_subcommand("dem", "one plug pick in the reduced DEM model (HU et al. 2022 claw path)");
   cmd->add_option("--depth", o->depth_mm, "insertion depth below the plug top, mm");
   cmd->add_option("--clamp-start", o->clamp_start_mm, "tip depth where the needles start closing, mm");
   cmd->add_option("--speed", o->speed_mm_s, "mean insertion speed, mm/s")->capture_default_str();

@@ -80,7 +80,7 @@ std::string needle_svg(const PlotOptions& o) {
   g.series.push_back(series(c, &CycleSample::tip_gap_mm, "this claw (TIAN et al. 2023)", "#d62728"));
   Series paper{"HU et al. 2022 claw, same stroke", "#2ca02c", {}, true, false};
   for (std::size_t i = 0; i < c.size(); i += 5)
-    paper.points.emplace_back(c[i].t_s, plant::seed000::finger_tip_distance_mm(c[i].rod_mm));
+    paper.points.emplace_back(c[i].t_s, plant::hu2022::finger_tip_distance_mm(c[i].rod_mm));
   g.series.push_back(paper);
   g.refs.push_back({23.91, "23.91 mm open", "#2ca02c"});
   g.refs.push_back({7.15, "7.15 mm closed", "#2ca02c"});

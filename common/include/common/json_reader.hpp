@@ -4,7 +4,7 @@
 ///    and infinities are refused); a key that is absent leaves the value as it was (the
 ///    default) unless required();
 ///  - an "integer" is a number without a fractional part;
-///  - keys starting with '_' are notes ("_source": "seed 001 §2.1") and are skipped;
+///  - keys starting with '_' are notes ("_source": "TIAN et al. 2023 §2.1") and are skipped;
 ///  - finish() refuses every other key that was not read or declared, naming the nearest
 ///    known one ("did you mean …?");
 ///  - every message is "FILE: KEY.PATH: what was expected, got VALUE".

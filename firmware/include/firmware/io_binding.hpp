@@ -45,7 +45,7 @@ class IoBinding {
   hal::PulseAxis& axis(std::string_view name);
   const std::vector<std::string>& axis_names() const { return axis_names_; }
 
-  /// Deceleration for the safe-state stop, mm/s². Default 2000: the ramp seed 001 §2.1 sizes
+  /// Deceleration for the safe-state stop, mm/s². Default 2000: the ramp TIAN et al. 2023 §2.1 sizes
   /// the spreading drive for (about 495 mm/s reached in 0.25 s), so it is within what the
   /// axes are built for. Throws ConfigError when not > 0 or the axis is unknown.
   void set_stop_decel(double decel_mm_s2);

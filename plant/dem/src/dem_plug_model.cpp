@@ -224,15 +224,15 @@ nlohmann::json SurrogateFit::to_json() const {
   return j;
 }
 
-SurrogateFitSpec seed000_fit_spec() {
+SurrogateFitSpec hu2022_fit_spec() {
   SurrogateFitSpec spec;
   // Clamp start reaches down to the machine's recipes (72-cell: -11 mm, the rod starts above
-  // the plug) and up to seed 000's 2-6 mm.
+  // the plug) and up to HU et al. 2022's 2-6 mm.
   spec.axes = {std::vector<double>{30, 34, 38}, {-12, -4, 4}, {200, 280}, {30, 45, 60}, {0.5, 1.0, 1.5}};
   spec.conditions = [](double depth_mm, double clamp_mm, double speed_mm_s) {
-    return seed000_conditions(72, depth_mm, clamp_mm, speed_mm_s);
+    return hu2022_conditions(72, depth_mm, clamp_mm, speed_mm_s);
   };
-  spec.paths = "seed000";
+  spec.paths = "HU et al. 2022";
   return spec;
 }
 

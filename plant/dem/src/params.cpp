@@ -11,9 +11,9 @@ namespace rowfeed::plant::dem {
 
 CellGeometry CellGeometry::for_tray(int cells) {
   switch (cells) {
-    case 72: return {42.0, 18.5, 44.0};   // seed 000 §2 (measured plug)
-    case 105: return {35.0, 15.5, 40.0};  // pitch 37 mm, 40 mm tray (seed 001): own numbers
-    case 128: return {30.0, 13.0, 40.0};  // pitch 32 mm, 40 mm tray (seed 001): own numbers
+    case 72: return {42.0, 18.5, 44.0};   // HU et al. 2022 §2 (measured plug)
+    case 105: return {35.0, 15.5, 40.0};  // pitch 37 mm, 40 mm tray (TIAN et al. 2023): own numbers
+    case 128: return {30.0, 13.0, 40.0};  // pitch 32 mm, 40 mm tray (TIAN et al. 2023): own numbers
     default:
       throw rowfeed::ConfigError("dem: tray_cells: expected 72, 105 or 128, got " +
                                       std::to_string(cells));

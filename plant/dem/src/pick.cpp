@@ -44,7 +44,7 @@ struct UnionFind {
   }
 };
 
-// Root-zone map of seed 000 §2 (Fig. 4): layers A1..A5 of 9 mm from the top, columns
+// Root-zone map of HU et al. 2022 §2 (Fig. 4): layers A1..A5 of 9 mm from the top, columns
 // B1..B6 of 7 mm across the fingers' axis. Relative root density (own reading of the
 // text): sparsest B2/B5 and A3, then A2/A4.
 constexpr double kLayerWeight[5] = {0.9, 0.6, 0.45, 0.6, 1.0};
@@ -105,7 +105,7 @@ Engine make_engine(const PlugSetup& s) {
 // (cell depth - insertion depth) inside the cell. The arm goes on rising, so continue the
 // lift at its last speed (1 ms samples) until the bottom is `lift_mm` up, clear of the rim,
 // then bring it to rest in `stop_s` (constant deceleration) and hold as long, so that the
-// drop phase starts from a plug at rest on the needles as after the seed 000 path.
+// drop phase starts from a plug at rest on the needles as after the HU et al. 2022 path.
 void extend_lift(std::vector<plant::NeedleSample>& path, double lift_mm, double stop_s) {
   if (path.size() < 2 || path.back().lift_mm <= 0.0 || path.back().lift_mm >= lift_mm) return;
   const auto& a = path[path.size() - 2];
@@ -177,7 +177,7 @@ struct DropResult {
   double exit_speed_mm_s = 0.0;  // downward, at the last touch
 };
 
-// The drop over the cup (seed 001 step 7: the push rod retracts, the needles rise and the
+// The drop over the cup (TIAN et al. 2023 step 7: the push rod retracts, the needles rise and the
 // plug drops): the plug, the carried cluster only and out of the cell, hangs on the needles;
 // they withdraw along the claw's path in reverse (tip depth back to 0, gap back to the entry
 // gap) in drop_open_s, while the finger base, a plane just above the plug, holds it back.
@@ -260,7 +260,7 @@ void write_vtk_needles(const std::string& dir, int frame, Engine& e, int ncap) {
 }
 }  // namespace
 
-std::vector<plant::NeedleSample> seed000_path(double depth_mm, double clamp_start_mm,
+std::vector<plant::NeedleSample> hu2022_path(double depth_mm, double clamp_start_mm,
                                               double speed_mm_s, double needle_angle_deg,
                                               double lift_mm) {
   if (!(depth_mm > 0 && depth_mm < 200))
@@ -270,8 +270,8 @@ std::vector<plant::NeedleSample> seed000_path(double depth_mm, double clamp_star
                                     std::to_string(clamp_start_mm));
   if (!(speed_mm_s > 1 && speed_mm_s < 5000))
     throw rowfeed::ConfigError("dem: --speed: expected 1 < mm/s < 5000, got " + std::to_string(speed_mm_s));
-  constexpr double kOpen = 23.91, kClosed = 7.15;  // seed 000 §2: tip distance open/closed
-  constexpr double kClampS = 0.2;                   // seed 000 Table 3: STEP(0.096..0.296)
+  constexpr double kOpen = 23.91, kClosed = 7.15;  // HU et al. 2022 §2: tip distance open/closed
+  constexpr double kClampS = 0.2;                   // HU et al. 2022 Table 3: STEP(0.096..0.296)
   constexpr double kHoldS = 0.03, kLiftMmS = 200.0, kSettleS = 0.03;
   const double t_ins = depth_mm / speed_mm_s;
   double lo = 0.0, hi = t_ins;  // t at which depth(t) = clamp start
@@ -300,7 +300,7 @@ std::vector<plant::NeedleSample> seed000_path(double depth_mm, double clamp_star
   return path;
 }
 
-plant::PickConditions seed000_conditions(int cells, double depth_mm, double clamp_start_mm,
+plant::PickConditions hu2022_conditions(int cells, double depth_mm, double clamp_start_mm,
                                          double speed_mm_s) {
   const CellGeometry g = CellGeometry::for_tray(cells);
   plant::PickConditions c;
@@ -308,8 +308,8 @@ plant::PickConditions seed000_conditions(int cells, double depth_mm, double clam
   c.cell_top_mm = g.top_mm;
   c.cell_bottom_mm = g.bottom_mm;
   c.cell_depth_mm = g.depth_mm;
-  c.needle_diameter_mm = 2.5;  // seed 000 §2: 2.5 mm needles at 11 deg break the fewest plugs
-  c.path = seed000_path(depth_mm, clamp_start_mm, speed_mm_s);
+  c.needle_diameter_mm = 2.5;  // HU et al. 2022 §2: 2.5 mm needles at 11 deg break the fewest plugs
+  c.path = hu2022_path(depth_mm, clamp_start_mm, speed_mm_s);
   c.insertion_depth_mm = depth_mm;
   c.clamp_start_depth_mm = clamp_start_mm;
   c.insertion_speed_mm_s = speed_mm_s;
@@ -320,7 +320,7 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
   const DemParams& p = setup.params;
   std::vector<plant::NeedleSample> path = cond.path;
   if (path.empty())
-    path = seed000_path(cond.insertion_depth_mm > 0 ? cond.insertion_depth_mm : 34.0,
+    path = hu2022_path(cond.insertion_depth_mm > 0 ? cond.insertion_depth_mm : 34.0,
                         cond.clamp_start_depth_mm,
                         cond.insertion_speed_mm_s > 0 ? cond.insertion_speed_mm_s : 280.0);
   Engine e = make_engine(setup);

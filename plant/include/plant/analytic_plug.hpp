@@ -1,21 +1,21 @@
 #pragma once
-/// \file The analytic plug model (`--plug analytic`): seed 001 eqs. (9)-(13) applied to what
+/// \file The analytic plug model (`--plug analytic`): TIAN et al. 2023 eqs. (9)-(13) applied to what
 /// the needles actually did in the cell.
 ///
 /// Clamping deformation: the needles enter the plug at the tip gap they had at the surface
 /// and converge to the final gap; the compression of the plug grows along each needle from
 /// about zero at the surface to x_tip = gap_at_entry - gap_final at the tips. The plug's
-/// resisting force is the mean of seed 001's measured curve F(u) = 0.0650 u^3 - 0.6742 u^2 +
+/// resisting force is the mean of TIAN et al. 2023's measured curve F(u) = 0.0650 u^3 - 0.6742 u^2 +
 /// 3.6020 u - 0.7548 over that profile, scaled by the plug's root binding. The grip it gives
 /// (eq. 13) is F_L = 2 F S_J (mu cos a + sin a) / S_Y with S_J growing with depth (160 mm^2 at
-/// 40 mm, seed 001), a the final needle angle, mu = 0.52 (seed 000), S_Y = 1417.5 mm^2.
+/// 40 mm, TIAN et al. 2023), a the final needle angle, mu = 0.52 (HU et al. 2022), S_Y = 1417.5 mm^2.
 /// Lifted when F_L exceeds the plug's pull-out force, drawn per seedling around the
-/// measured values (largest of seed 000's trial: 2.443 N) and scaled for smaller cells by the
+/// measured values (largest of HU et al. 2022's trial: 2.443 N) and scaled for smaller cells by the
 /// size of the cell wall the plug holds to.
 ///
 /// Breakage: a damage index from the compression (x_tip against a crushing deformation that
 /// scales with root binding and moisture: dry substrate crumbles, wet is soft) and from
-/// needle tips reaching the root mat at the cell floor (seed 001: at 40 mm depth plugs are
+/// needle tips reaching the root mat at the cell floor (TIAN et al. 2023: at 40 mm depth plugs are
 /// damaged). Broken when it exceeds 1.
 #include <nlohmann/json_fwd.hpp>
 
@@ -24,27 +24,27 @@
 namespace rowfeed::plant {
 
 struct AnalyticPlugParams {
-  double friction = 0.52;              ///< needle-plug, seed 000
-  double compressed_area_mm2 = 1417.5; ///< S_Y, seed 001
-  double grip_area_per_mm_mm2 = 4.0;   ///< S_J per mm of depth: 160 mm^2 at 40 mm, seed 001
-  double pull_out_mean_n = 1.9;        ///< at 40 % moisture; seed 000's largest 2.443 N ~ mean + 2.7 sd
+  double friction = 0.52;              ///< needle-plug, HU et al. 2022
+  double compressed_area_mm2 = 1417.5; ///< S_Y, TIAN et al. 2023
+  double grip_area_per_mm_mm2 = 4.0;   ///< S_J per mm of depth: 160 mm^2 at 40 mm, TIAN et al. 2023
+  double pull_out_mean_n = 1.9;        ///< at 40 % moisture; HU et al. 2022's largest 2.443 N ~ mean + 2.7 sd
   double pull_out_cv = 0.10;           // assumption
   double pull_out_per_10pct_moisture = 0.08;  ///< wetter plugs stick to the cell (assumption)
   double crush_deformation_mm = 20.0;  ///< x_tip that crushes a nominal plug (assumption)
   double strength_cv = 0.08;           // assumption
-  double best_moisture_pct = 45.0;     ///< cohesion peaks between seed 001's 30-50 % (assumption)
+  double best_moisture_pct = 45.0;     ///< cohesion peaks between TIAN et al. 2023's 30-50 % (assumption)
   double moisture_width_pct = 30.0;    ///< strength falls by half this far from the best
-  double plug_height_mm = 43.96;       ///< seed 000: 43.27-44.65 mm
+  double plug_height_mm = 43.96;       ///< HU et al. 2022: 43.27-44.65 mm
   double plug_height_spread_mm = 0.69;
   double floor_clearance_mm = 6.0;     ///< tips closer than this to the floor tear the root mat
   static AnalyticPlugParams from_json(const nlohmann::json& j, const std::string& where);
 };
 
-/// The plug's compression force for deformation x_mm (seed 001 eq. 12), N.
+/// The plug's compression force for deformation x_mm (TIAN et al. 2023 eq. 12), N.
 double plug_compression_force_n(double x_mm);
 /// Mean of eq. 12 over a deformation growing linearly from 0 to x_tip_mm, N (>= 0).
 double plug_mean_compression_force_n(double x_tip_mm);
-/// seed 001 eq. (13): the pull the needles can hold, F_L = 2 F S_J (mu cos a + sin a) / S_Y, N.
+/// TIAN et al. 2023 eq. (13): the pull the needles can hold, F_L = 2 F S_J (mu cos a + sin a) / S_Y, N.
 double grip_force_n(double compression_force_n, double grip_area_mm2, double alpha_deg, double friction,
                     double compressed_area_mm2);
 

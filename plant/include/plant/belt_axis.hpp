@@ -13,14 +13,14 @@
 namespace rowfeed::plant {
 
 struct BeltAxisParams {
-  double pulley_diameter_mm = 45.48;        // seed 001 §2.1 (spreading drive pulley)
+  double pulley_diameter_mm = 45.48;        // TIAN et al. 2023 §2.1 (spreading drive pulley)
   double pulley_inertia_kg_m2 = 3.4e-5;     // Al pulley 45.48 mm x 30 mm (assumption)
   double belt_stiffness_n_per_m = 4.0e5;    // 700L100: EA ~ 2e5 N (glass cord, 25.4 mm wide) over ~0.5 m span (assumption)
   double belt_damping_n_s_per_m = 300.0;    // belt + carriage structural damping (assumption)
   double carriage_mass_kg = 3.0;            // carriage + payload (assumption)
   double coulomb_friction_n = 2.0;          // guide rail (assumption)
   double viscous_friction_n_s_per_m = 5.0;  // guide rail (assumption)
-  double load_force_n = 20.0;               // resisting belt pull, measured <= 20 N (seed 001 §2.1)
+  double load_force_n = 20.0;               // resisting belt pull, measured <= 20 N (TIAN et al. 2023 §2.1)
   double gravity_fraction = 0.0;            // 1 = vertical axis, + direction down (payload weight)
   double min_mm = -5.0;                     ///< hard end stop, low side
   double max_mm = 400.0;                    ///< hard end stop, high side

@@ -1,23 +1,23 @@
 #pragma once
 /// \file Claw kinematics, pure functions.
-/// seed 001: the push-rod needle claw (eq. 14 design system and the linkage vs stroke).
-/// seed 000: the finger-clamping claw (eq. 1) and RecurDyn STEP motions (Table 3).
+/// TIAN et al. 2023: the push-rod needle claw (eq. 14 design system and the linkage vs stroke).
+/// HU et al. 2022: the finger-clamping claw (eq. 1) and RecurDyn STEP motions (Table 3).
 #include <string>
 
 #include <nlohmann/json_fwd.hpp>
 
 namespace rowfeed::plant {
 
-/// seed 001 eq. (14): 2 Z sin(beta) + A = X, Y + H + N = Z, 2 H tan(beta) + L = X.
+/// TIAN et al. 2023 eq. (14): 2 Z sin(beta) + A = X, Y + H + N = Z, 2 H tan(beta) + L = X.
 struct ClawDesign {
-  double pivot_distance_mm = 28.0;  ///< X (seed 001 eq. 14)
+  double pivot_distance_mm = 28.0;  ///< X (TIAN et al. 2023 eq. 14)
   double closed_gap_mm = 2.0;       ///< A, tip gap when closed
   double stroke_mm = 50.0;          ///< Y, push-rod stroke
   double margin_mm = 4.0;           ///< N
-  double plate_gap_mm = 35.0;       ///< H, chosen (seed 001 -> Z 89, beta 8.4, L 17.7)
+  double plate_gap_mm = 35.0;       ///< H, chosen (TIAN et al. 2023 -> Z 89, beta 8.4, L 17.7)
   double needle_length_mm = 89.0;   ///< Z, pivot to tip
   double hole_distance_mm = 17.7;   ///< L, the fixed plate's holes
-  double needle_diameter_mm = 2.0;  // seed 001
+  double needle_diameter_mm = 2.0;  // TIAN et al. 2023
   static ClawDesign from_json(const nlohmann::json& j, const std::string& where);
 };
 
@@ -53,19 +53,19 @@ struct ClawPose {
   double tip_below_plate_mm = 0.0;
 };
 
-namespace seed000 {
+namespace hu2022 {
 
 /// RecurDyn/ADAMS STEP(time, t0, h0, t1, h1): h0 + (h1 - h0) d^2 (3 - 2 d), d clamped to [0, 1].
 double recurdyn_step(double time_s, double t0_s, double h0, double t1_s, double h1);
 
-/// Finger-clamping claw structure, seed 000 Table 2.
+/// Finger-clamping claw structure, HU et al. 2022 Table 2.
 struct FingerClaw {
   double L1_mm = 34.0, L2_mm = 30.0, L3_mm = 158.5, L4_mm = 55.5;
   double H1_mm = 25.5, H2_mm = 92.5, H1_closed_mm = 42.5;
   double alpha_closed_deg = 11.0;
 };
 
-/// seed 000 eq. (1) evaluated with Table 2: tan a = (L1 - L2) / (2 H2),
+/// HU et al. 2022 eq. (1) evaluated with Table 2: tan a = (L1 - L2) / (2 H2),
 /// tan a' = (L1 - L2) / (2 H2'), 2 (L3 - L4) sin a + L2 = L1, 2 (L3 - L4') sin a' + L2 = L1,
 /// L4' cos a' = L4 cos a + H2 - H2', D = L3 cos a - H2 + H1. Table 2's values are rounded
 /// to 0.1 mm and over-determine the system, so the two unused equations leave residuals.
@@ -79,14 +79,14 @@ struct FingerClawEq1 {
 };
 FingerClawEq1 evaluate_eq1(const FingerClaw& c);
 
-/// RecurDyn tip distance, seed 000 §2.2: 23.91 mm fully open, 7.15 mm fully closed.
+/// RecurDyn tip distance, HU et al. 2022 §2.2: 23.91 mm fully open, 7.15 mm fully closed.
 inline constexpr double kFingerTipOpenMm = 23.91;
 inline constexpr double kFingerTipClosedMm = 7.15;
 /// Tip distance at a clamp-cylinder stroke (0 .. 50 mm), linear between the paper's two
 /// RecurDyn end values (assumption: the paper gives only the curve, Fig. 8).
 double finger_tip_distance_mm(double clamp_stroke_mm, double full_stroke_mm = 50.0);
 
-/// One row of seed 000 Table 3 (insertion depth 27..36 mm).
+/// One row of HU et al. 2022 Table 3 (insertion depth 27..36 mm).
 struct Table3Row {
   int depth_mm = 34;        ///< insertion depth into the plug
   double stroke_mm = 54.0;  ///< longitudinal stroke = depth + 20 mm start height
@@ -99,12 +99,12 @@ Table3Row table3(int depth_mm);
 /// the second STEP counted from its start value (-s before T), so the claw goes down, holds
 /// at -s until T and comes back to 0 (a literal sum would read -2 s during the hold).
 double insertion_mm(const Table3Row& row, double time_s, double hold_until_s);
-/// seed 000 Table 3, 34 mm: STEP(t,0,0,0.193,-54) + STEP(t,T,-54,T+0.193,0).
+/// HU et al. 2022 Table 3, 34 mm: STEP(t,0,0,0.193,-54) + STEP(t,T,-54,T+0.193,0).
 double insertion_34mm(double time_s, double hold_until_s);
 /// Clamp-cylinder displacement STEP(t, t_c, 0, t_c + 0.2, 50), mm.
 double clamp_mm(const Table3Row& row, double time_s);
-/// seed 000 Table 3, 34 mm: STEP(t,0.096,0,0.296,50), mm.
+/// HU et al. 2022 Table 3, 34 mm: STEP(t,0.096,0,0.296,50), mm.
 double clamp_displacement_mm(double time_s);
 
-}  // namespace seed000
+}  // namespace hu2022
 }  // namespace rowfeed::plant

@@ -48,7 +48,7 @@ struct MachineState {
 };
 
 struct MachineParams {
-  DriveAxisParams horizontal;  ///< hard stops -5 .. 710 mm, 6 kg carriage, 20 N pull (seed 001 §2.1)
+  DriveAxisParams horizontal;  ///< hard stops -5 .. 710 mm, 6 kg carriage, 20 N pull (TIAN et al. 2023 §2.1)
   DriveAxisParams vertical;    ///< hard stops -5 .. 120 mm, + = down, 3 kg with gravity, brake when disabled
   SpreadParams spread;
   PushRodParams rod;

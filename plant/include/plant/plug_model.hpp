@@ -2,7 +2,7 @@
 /// \file The plug model: decides, from what the needles actually did in one cell, whether
 /// the seedling's plug is lifted out (else S1 / N_u, "not picked"), whether it crumbles
 /// (S2 / N_p, "broken"), and how it leaves the claw at the drop. Implementations:
-/// analytic (seed 001 eqs. 9-13), dem (particles), surrogate (table fitted from dem).
+/// analytic (TIAN et al. 2023 eqs. 9-13), dem (particles), surrogate (table fitted from dem).
 #include <cstdint>
 #include <span>
 #include <string>
@@ -24,7 +24,7 @@ struct NeedleSample {
 
 /// The seedling in one cell, drawn once per cell from the run's seeded generator.
 struct Seedling {
-  bool present = true;          ///< cells can be empty (seed 000: 138-141 of 144)
+  bool present = true;          ///< cells can be empty (HU et al. 2022: 138-141 of 144)
   double moisture_pct = 40.0;   ///< substrate moisture, % wet basis
   double height_mm = 50.0;      ///< shoot height above the plug
   double root_binding = 1.0;    ///< 1 = nominal root mass holding the plug together

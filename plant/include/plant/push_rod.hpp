@@ -1,6 +1,6 @@
 #pragma once
 /// \file Electric push rod (DC linear actuator) driving the needles of all claws: 50 mm
-/// stroke (seed 001 eq. 14, Y), first-order motor lag, load-dependent slowdown, internal end
+/// stroke (TIAN et al. 2023 eq. 14, Y), first-order motor lag, load-dependent slowdown, internal end
 /// switches that cut the motor at both ends, position potentiometer.
 #include <string>
 
@@ -11,8 +11,8 @@
 namespace rowfeed::plant {
 
 struct PushRodParams {
-  double stroke_mm = 50.0;             // seed 001 eq. (14): Y = 50 mm
-  double no_load_speed_mm_s = 250.0;   // assumption (no figure in seed 001): a fast actuator so a 24/min cycle fits
+  double stroke_mm = 50.0;             // TIAN et al. 2023 eq. (14): Y = 50 mm
+  double no_load_speed_mm_s = 250.0;   // assumption (no figure in TIAN 2023): a fast actuator so a 24/min cycle fits
   double time_constant_s = 0.02;       // motor + gear spin-up, first order (assumption)
   double brake_time_constant_s = 0.004;  // both inputs on = dynamic brake (assumption)
   double stall_force_n = 500.0;        // speed falls linearly to 0 at this load (assumption)

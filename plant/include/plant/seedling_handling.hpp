@@ -1,5 +1,5 @@
 #pragma once
-/// \file Follows every seedling through one machine run and scores it, as seed 000's trial
+/// \file Follows every seedling through one machine run and scores it, as HU et al. 2022's trial
 /// does: S1 not picked, S2 broken, S3 missed the cup, or success. It watches the machine's
 /// geometry only (needle tips against the cells, the arm's motion, the rod), never the
 /// firmware: a pick is decided when the needles leave the cells, a drop when they withdraw
@@ -29,10 +29,10 @@ const char* to_string(Fate f);
 struct DropParams {
   double swing_length_mm = 20.0;        ///< grip point to the plug+shoot centre of mass (assumption)
   double grip_frequency_hz = 5.2;       ///< pendulum frequency of a nominal plug on the needles (assumption, calibrated: see README)
-  double damping_ratio = 0.12;          ///< soft substrate, low restitution (seed 000: 0.2-0.6)
+  double damping_ratio = 0.12;          ///< soft substrate, low restitution (HU et al. 2022: 0.2-0.6)
   double plug_mass_g = 40.0;            ///< 42 cm^3 cell at 0.794 g/cm^3 plus water and shoot
   double plug_entry_width_mm = 30.0;    ///< the plug's width where it meets the cup mouth
-  double foliage_span_per_height = 1.15;///< leaf span / shoot height (seed 000: 60.6 mm foliage)
+  double foliage_span_per_height = 1.15;///< leaf span / shoot height (HU et al. 2022: 60.6 mm foliage)
   double leaf_stiffness_n_per_mm = 0.004;  ///< interlocked leaves as a spring (assumption)
   double release_fraction = 0.5;        ///< needles let go when the rod is back by this share of its stroke
   /// The two needle pairs never let go at quite the same instant: the plug tips a little as it

@@ -14,13 +14,13 @@ namespace rowfeed::plant {
 
 /// Seedling-to-seedling variation of one batch of trays.
 struct SeedlingPopulation {
-  double empty_fraction = 0.03;      ///< seed 000 Table 7: 138-141 of 144 cells held seedlings
-  double moisture_mean_pct = 40.0;   ///< seed 001: best at 40 %, good 30-50 %
+  double empty_fraction = 0.03;      ///< HU et al. 2022 Table 7: 138-141 of 144 cells held seedlings
+  double moisture_mean_pct = 40.0;   ///< TIAN et al. 2023: best at 40 %, good 30-50 %
   double moisture_sd_pct = 3.0;      // assumption: one watering per batch
-  double height_mean_mm = 50.0;      ///< seed 001: best at 50 mm, good 40-60 mm
+  double height_mean_mm = 50.0;      ///< TIAN et al. 2023: best at 50 mm, good 40-60 mm
   double height_sd_mm = 5.0;         // assumption
   double root_binding_sd = 0.08;     // assumption; 1 = nominal root mass
-  double poor_root_fraction = 0.006; ///< seed 000: pick failures came from poorly rooted plugs
+  double poor_root_fraction = 0.006; ///< HU et al. 2022: pick failures came from poorly rooted plugs
   double poor_root_min = 0.25, poor_root_max = 0.6;  ///< their binding, uniform (assumption)
   double offset_sd_mm = 1.5;         ///< stem off the cell centre (assumption)
 

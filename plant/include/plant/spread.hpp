@@ -1,5 +1,5 @@
 #pragma once
-/// \file Claw spreading mechanism on the arm (seed 001 §1.2): a stepper-driven toothed belt
+/// \file Claw spreading mechanism on the arm (TIAN et al. 2023 §1.2): a stepper-driven toothed belt
 /// pulls the outermost claw; a roller chain links the claws so they spread to equal pitch;
 /// limit bolts stop every link at the cup pitch; gathering pushes them back to the tray pitch.
 /// Claw 0 is fixed at lateral 0; claw i sits at i * pitch.
@@ -13,10 +13,10 @@
 namespace rowfeed::plant {
 
 struct SpreadParams {
-  double cup_pitch_mm = 85.0;  // assumption: 7 * (85 - 32) = 371 mm = seed 001's L_S (128 cells)
+  double cup_pitch_mm = 85.0;  // assumption: 7 * (85 - 32) = 371 mm = TIAN et al. 2023's L_S (128 cells)
   double claw_mass_kg = 0.35;  // one claw with its needles and chain link (assumption)
   DriveAxisParams drive;       // belt drive; travel limits are set from the tray (0 .. (n-1)(cup - tray))
-  SpreadParams();              // drive defaults: seed 001 §2.1 pulley, 20 N belt pull
+  SpreadParams();              // drive defaults: TIAN et al. 2023 §2.1 pulley, 20 N belt pull
   static SpreadParams from_json(const nlohmann::json& j, const std::string& where);
 };
 

@@ -12,7 +12,7 @@
 namespace rowfeed::plant {
 
 struct StepperParams {
-  int full_steps_per_rev = 200;            // 1.8 deg hybrid stepper (seed 001 §2.1: stepper drive)
+  int full_steps_per_rev = 200;            // 1.8 deg hybrid stepper (TIAN et al. 2023 §2.1: stepper drive)
   int microsteps = 8;                      // driver setting (assumption)
   double holding_torque_n_m = 1.2;         // NEMA 23 class motor (assumption, not in the papers)
   double corner_speed_rpm = 600.0;         // torque flat up to here at 48 V, then ~1/omega (assumption)

@@ -1,5 +1,5 @@
 #pragma once
-/// \file The feeder program: seed 001's whole-row process as a step chain on the runtime.
+/// \file The feeder program: TIAN et al. 2023's whole-row process as a step chain on the runtime.
 ///
 ///   IDLE -start-> homing (HOME_ROD … HOMED) -> READY -running-> CHECK_TRAY -> TO_ROW ->
 ///   LOWER (tips reach clamp start) -> GRIP (rod extends to the insertion depth) -> HOLD ->

@@ -1,7 +1,7 @@
 #pragma once
 /// \file A recipe: everything the feeder program needs to know about one tray type and one
 /// way of running it. Selecting a recipe is how an operator "selects another PLC program"
-/// (seed 001 §2.2.3). Loaded from JSON (recipes/*.json); every field is checked and a bad
+/// (TIAN et al. 2023 §2.2.3). Loaded from JSON (recipes/*.json); every field is checked and a bad
 /// one is refused with a message naming the file and the field.
 #include <nlohmann/json_fwd.hpp>
 #include <string>
@@ -19,7 +19,7 @@ struct Recipe {
   int tray_cells = 72;                 ///< 72, 105 or 128
   int claws = 6;                       ///< one per tray column
   int rows = 12;                       ///< picks per tray
-  double tray_pitch_mm = 43.0;         ///< claw pitch when gathered (seed 001 §2.2.3)
+  double tray_pitch_mm = 43.0;         ///< claw pitch when gathered (TIAN et al. 2023 §2.2.3)
   double cup_pitch_mm = 85.0;          ///< claw pitch when spread
   double row_pitch_mm = 45.0;          ///< tray rows along the horizontal axis
   double first_row_x_mm = 150.0;       ///< horizontal position of row 0 (taught)
@@ -27,7 +27,7 @@ struct Recipe {
 
   double rate_per_min = 24.0;  ///< picks (rows) per minute; sets the cycle period
 
-  // Claw timing (seed 000 §3): the arm lowers until the retracted tips are clamp_start_mm
+  // Claw timing (HU et al. 2022 §3): the arm lowers until the retracted tips are clamp_start_mm
   // inside the plug (C_i), then the push rod extends by insertion_depth_mm - clamp_start_mm
   // (I_d is the aim at one mm of tip depth per mm of stroke). The claw linkage is not 1:1:
   // the tips the plant reports reach 37.7 mm for the 72-cell recipe's 38 / -11, and 37.2 mm,
@@ -50,7 +50,7 @@ struct Recipe {
   AxisMotion spread{700.0, 4000.0};
   AxisMotion horizontal_limit{1600.0, 12000.0};
   AxisMotion vertical_limit{900.0, 12000.0};
-  AxisMotion spread_limit{731.5, 5000.0};  ///< 307.2 r/min on the 45.48 mm pulley (seed 001 §2.1)
+  AxisMotion spread_limit{731.5, 5000.0};  ///< 307.2 r/min on the 45.48 mm pulley (TIAN et al. 2023 §2.1)
 
   // Step supervision times (s): beyond them the step raises its alarm.
   double move_supervision_s = 3.0;

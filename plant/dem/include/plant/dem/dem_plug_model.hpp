@@ -98,16 +98,16 @@ struct SurrogateFitSpec {
   std::array<std::vector<double>, kSurrogateAxes> axes;
   std::function<plant::PickConditions(double depth_mm, double clamp_start_mm, double speed_mm_s)>
       conditions;
-  std::string paths;  ///< what the paths are, for the table's file ("seed000", "machine …")
+  std::string paths;  ///< what the paths are, for the table's file ("HU et al. 2022", "machine …")
 };
 
-/// Seed 000's paths (seed000_conditions) over depth {30, 34, 38} x clamp start {-12, -4, 4}
+/// HU et al. 2022's paths (hu2022_conditions) over depth {30, 34, 38} x clamp start {-12, -4, 4}
 /// x speed {200, 280} x moisture {30, 45, 60} x root binding {0.5, 1, 1.5}.
-SurrogateFitSpec seed000_fit_spec();
+SurrogateFitSpec hu2022_fit_spec();
 
 /// Run the DEM at every node of the spec's grid (`variants` packings each) and at `checks`
 /// off-grid points; parallel over `threads`, deterministic.
 SurrogateFit fit_surrogate(const DemModelOptions& options, int variants = 1, int checks = 12,
-                           const SurrogateFitSpec& spec = seed000_fit_spec());
+                           const SurrogateFitSpec& spec = hu2022_fit_spec());
 
 }  // namespace rowfeed::plant::dem

@@ -1,5 +1,5 @@
 #pragma once
-/// \file Parameters of the reduced DEM plug model: materials (seed 000 Table 6), contact
+/// \file Parameters of the reduced DEM plug model: materials (HU et al. 2022 Table 6), contact
 /// laws (LIGGGHTS-comparable hertz + history + sjkr + cdt), root bonds, filling, outcome
 /// thresholds. Lengths in the public structs are mm unless the name says otherwise.
 #include <cstdint>
@@ -28,20 +28,20 @@ struct PairCoefficients {
 
 /// The cell of one tray type: an inverted square frustum, open at the top.
 struct CellGeometry {
-  double top_mm = 42.0;     ///< opening, square side (seed 000 §2: 41.89-42.14)
-  double bottom_mm = 18.5;  ///< floor, square side (seed 000 §2: 18.16-18.92)
-  double depth_mm = 44.0;   ///< (seed 000 §2: 43.27-44.65)
-  /// 72: seed 000; 105/128: own numbers from seed 001's pitch (37/32 mm) and 40 mm tray.
+  double top_mm = 42.0;     ///< opening, square side (HU et al. 2022 §2: 41.89-42.14)
+  double bottom_mm = 18.5;  ///< floor, square side (HU et al. 2022 §2: 18.16-18.92)
+  double depth_mm = 44.0;   ///< (HU et al. 2022 §2: 43.27-44.65)
+  /// 72: HU et al. 2022; 105/128: own numbers from TIAN et al. 2023's pitch (37/32 mm) and 40 mm tray.
   static CellGeometry for_tray(int cells);
   double volume_mm3() const;
 };
 
-/// Everything the DEM needs besides geometry, packing and seedling. Defaults: seed 000
+/// Everything the DEM needs besides geometry, packing and seedling. Defaults: HU et al. 2022
 /// Table 6 for materials and coefficients, LIGGGHTS peer deck for what Table 6 lacks.
 struct DemParams {
-  Material particle{};                                    // seed 000 Table 6 (plug particle)
-  Material needle{7.9e10, 0.269, 7890.0};                 // seed 000 Table 6 (45 steel)
-  Material cell{1.25e9, 0.35, 1050.0};                    // seed 000 Table 6 (polystyrene)
+  Material particle{};                                    // HU et al. 2022 Table 6 (plug particle)
+  Material needle{7.9e10, 0.269, 7890.0};                 // HU et al. 2022 Table 6 (45 steel)
+  Material cell{1.25e9, 0.35, 1050.0};                    // HU et al. 2022 Table 6 (polystyrene)
   PairCoefficients particle_particle{0.2, 0.65, 0.05, 2.0e4};  // Table 6; k: peer deck
   PairCoefficients particle_needle{0.6, 0.397, 0.05, 0.0};     // Table 6
   PairCoefficients particle_cell{0.4, 0.441, 0.05, 0.0};       // Table 6; k: calibration knob
@@ -83,9 +83,9 @@ struct DemParams {
   double bond_radius_factor = 0.8;      ///< bond radius / min(ri, rj)
   double bond_modulus_pa = 1.0e6;       ///< normal stiffness per area times length (kn = E A / L)
   double bond_shear_ratio = 0.4;        ///< ks / kn
-  // Calibrated (docs/dem.md): about 9x the plug cohesion 21.7 kPa of seed 000 §2, because a
+  // Calibrated (docs/dem.md): about 9x the plug cohesion 21.7 kPa of HU et al. 2022 §2, because a
   // bond carries a neighbourhood of the cross-section through its small area; chosen so that
-  // the machine's own deep, converging grip (seed 001's claw) does not tear whole plugs.
+  // the machine's own deep, converging grip (TIAN et al. 2023's claw) does not tear whole plugs.
   double bond_tensile_pa = 200e3;      ///< nominal tensile strength
   double bond_shear_pa = 200e3;
   double bond_damping_ratio = 0.3;      ///< of critical, against undamped bond ringing
@@ -96,7 +96,7 @@ struct DemParams {
   double wall_adhesion_j_m3 = 0.0;
   /// Roots stuck to the cell wall as a constant pull-off per particle-cell contact (EEPA's
   /// f0 form), N, times root binding, during the pick only. Calibrated: nominal pull-out
-  /// ~2.0 N on seed 000's path (seed 000: 2.443 N).
+  /// ~2.0 N on HU et al. 2022's path (HU et al. 2022: 2.443 N).
   double wall_pull_off_n = 0.1;
 
   // Moisture: SJKR k follows moisture as 1 - ((m - m_opt)/m_span)^2, floored (assumed law).
@@ -104,7 +104,7 @@ struct DemParams {
   double moisture_span_pct = 40.0;
   double moisture_floor = 0.25;
 
-  // Drop over the cup (seed 001 step 7): after the lift the needles withdraw along the
+  // Drop over the cup (TIAN et al. 2023 step 7): after the lift the needles withdraw along the
   // claw's path in reverse in drop_open_s (STEP blend) while the finger base holds the plug.
   double drop_open_s = 0.1;   ///< rod retraction over the inserted length (assumed); 0 = no drop phase
   double drop_max_s = 0.15;   ///< a plug still on the needles after this is stuck

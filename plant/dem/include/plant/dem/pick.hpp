@@ -86,16 +86,16 @@ struct PickResult {
   double wall_s = 0.0;               ///< filled in by tools/ only: the library reads no clock
 };
 
-/// The needle path of seed 000's claw (Table 3 STEP blends): tips enter at speed_mm_s to
+/// The needle path of HU et al. 2022's claw (Table 3 STEP blends): tips enter at speed_mm_s to
 /// depth_mm, start closing at clamp_start_mm (< 0: above the plug) from 23.91 to 7.15 mm gap
 /// in 0.2 s, hold, lift.
-std::vector<plant::NeedleSample> seed000_path(double depth_mm, double clamp_start_mm,
+std::vector<plant::NeedleSample> hu2022_path(double depth_mm, double clamp_start_mm,
                                               double speed_mm_s = 280.0,
                                               double needle_angle_deg = 11.0,
                                               double lift_mm = 50.0);
 
-/// Conditions for a pick of tray `cells` along seed000_path().
-plant::PickConditions seed000_conditions(int cells, double depth_mm, double clamp_start_mm,
+/// Conditions for a pick of tray `cells` along hu2022_path().
+plant::PickConditions hu2022_conditions(int cells, double depth_mm, double clamp_start_mm,
                                          double speed_mm_s = 280.0);
 
 /// One pick. Pure function of its arguments (writes VTK frames when asked).
