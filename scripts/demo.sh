@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job: build, then run the 72-cell field trial at 16, 20 and 24 picks per minute.
 # Arguments replace the default command line (e.g. `bash scripts/demo.sh run --program homing`).
-# The build's progress goes to stderr (a first build takes about 8 minutes on 2 cores), so
+# The build's progress goes to stderr (a first build takes minutes), so
 # stdout carries only rowfeed's own output.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -91,7 +91,7 @@ realtime)
   # different fate and success within 3 of the sim run, and (a loaded 2-core machine may
   # preempt the client) overruns of the program time in at most 1 % of the scans. A link
   # loss (HAL_FAULT) fails the run: the firmware would stop.
-  # The client's own stalls on a loaded machine (we saw up to 389 ms) count against the link
+  # The client's own stalls on a loaded machine (they can outlast 200 ms) count against the link
   # watchdog too; this case is about outcomes, not the watchdog (killed, restart), so its map
   # allows 2 s.
   "$BIN" run --hal sim --program feeder --tray 72 --seed 7 --score-out "$TMP/sim.json" >"$TMP/sim.log" || fail "sim run"

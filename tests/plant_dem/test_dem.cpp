@@ -243,8 +243,8 @@ TEST_CASE("a needle moving into a free particle throws it off at (1 + e) times i
 TEST_CASE("spin inertia x3: the grip at 0.2 T_R is that of a twice finer step, physical spin is not") {
   // The spins the tangential springs drive are the plug's fastest modes (omega^2 3.2x the
   // normal modes'); under-resolved at 0.2 T_R they heat the packing, which then holds the
-  // needles with half the force. Summed over three bond draws of the small plug (14 Dec:
-  // physical spin 0.2 / 0.1 T_R = 0.32, default / physical at 0.1 T_R = 0.90).
+  // needles with half the force. Summed over three bond draws of the small plug, so that no
+  // single draw's scatter decides the comparison.
   auto grip = [](double spin_scale, double dt_fraction) {
     PlugSetup s;
     s.params = small_plug();
@@ -343,7 +343,7 @@ TEST_CASE("drop phase: withdrawn needles release a whole plug, needles that glue
   // The 30 mm lift leaves the plug's bottom in the cell: it is lifted on until clear of the
   // rim (44 + 3 mm), then brought to rest; the plug rises with the needles, once (a lift
   // counted twice would give 2x). Out of the cell the squeezed plug rides a few mm up the
-  // needles, which lean outward going up: 260 coarse particles rose 5.4 mm more (14 Dec).
+  // needles, which lean outward going up, so the plug may rise somewhat more than the lift.
   CHECK(a.lift_mm > 47.0);
   CHECK(a.lift_mm < 52.0);
   CHECK(a.plug_rise_mm > 0.85 * a.lift_mm);

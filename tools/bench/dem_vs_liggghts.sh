@@ -8,8 +8,8 @@
 #
 # Usage: tools/bench/dem_vs_liggghts.sh [path/to/rowfeed]     (default: build/tools/rowfeed)
 # Env: OUT [./dem-vs-liggghts-out]  NSTEPS [20000]  NWARM [2000]  DT [2.0e-6]  REPEATS [1]
-# Last line: machine-readable key=value pairs.  Takes ~25 min on a 2-core VM (settle ~3 min,
-# LIGGGHTS ~2 min a run, RowFeed fill ~4 min once (cached) + ~1.5 min a run).
+# Last line: machine-readable key=value pairs.  Slow (tens of minutes on 2 cores): both tools
+# fill and settle the plug first; both settled plugs are cached in OUT for the next run.
 set -euo pipefail
 ROWFEED="${1:-build/tools/rowfeed}"
 OUT="${OUT:-$PWD/dem-vs-liggghts-out}"

@@ -96,7 +96,7 @@ struct DemParams {
   double wall_adhesion_j_m3 = 0.0;
   /// Roots stuck to the cell wall as a constant pull-off per particle-cell contact (EEPA's
   /// f0 form), N, times root binding, during the pick only. Calibrated: nominal pull-out
-  /// ~2.0 N on HU et al. 2022's path (HU et al. 2022: 2.443 N).
+  /// ~2.0 N on the path of HU et al. 2022 (whose plugs pulled out at up to 2.443 N).
   double wall_pull_off_n = 0.1;
 
   // Moisture: SJKR k follows moisture as 1 - ((m - m_opt)/m_span)^2, floored (assumed law).
