@@ -40,9 +40,10 @@ firmware::TaskConfig task_config(const nlohmann::json& j, const std::string& ori
 
 }  // namespace
 
-ConfigFolder ConfigFolder::load(const std::string& dir) {
+ConfigFolder ConfigFolder::load(const std::string& dir, const std::string& shown_dir) {
   ConfigFolder c;
   c.dir = dir;
+  c.shown_dir = shown_dir.empty() ? dir : shown_dir;
   c.symbols = hal::SymbolTable::load(c.file("symbols.json"));
   c.sim_map = load_json_file(c.file("sim.json"));
   const std::string machine = c.file("machine.json");
@@ -58,6 +59,10 @@ ConfigFolder ConfigFolder::load(const std::string& dir) {
 }
 
 std::string ConfigFolder::file(const std::string& name) const { return (std::filesystem::path(dir) / name).string(); }
+
+std::string ConfigFolder::shown(const std::string& name) const {
+  return (std::filesystem::path(shown_dir) / name).string();
+}
 
 const plant::PlugModelRegistry& plug_models() {
   static const plant::PlugModelRegistry registry = [] {
@@ -95,10 +100,13 @@ Rig::Rig(const ConfigFolder& config, const WorldChoice& world, const BackendChoi
   } else if (backend.hal == "modbus") {
     if (!world.faults.empty())
       throw ConfigError("--fault: plant faults are injected on the plant-server, not over Modbus");
+    // Messages (HAL_FAULT among them) name the map as the user gave it, or the default in the
+    // config folder as the user gave that.
     const std::string map_path = backend.io_map.empty() ? config.file("io_map.json") : backend.io_map;
+    const std::string map_shown = backend.io_map.empty() ? config.shown("io_map.json") : backend.io_map;
     modbus_ = std::make_unique<hal::modbus_tcp::ModbusBackend>(
         config.symbols, hal::modbus_tcp::IoMap::load(map_path), hal::modbus_tcp::Endpoint::parse(backend.endpoint),
-        backend.lockstep, map_path);
+        backend.lockstep, map_shown);
     if (auto s = modbus_->init(); s.error == hal::ErrorKind::config) throw ConfigError(s.message);
     // The server may still be starting: retry the first connection for a while.
     const auto give_up =

@@ -77,6 +77,8 @@ killed)
   wait $RUN; rc=$?
   cat "$TMP/mb.log"
   [ $rc -eq 3 ] && grep -q "ALARM HAL_FAULT" "$TMP/mb.log" || fail "no HAL_FAULT after the server died (rc $rc)"
+  # Neither --io-map nor --config-dir: the alarm names the default map relative to the repo.
+  grep -q "ALARM HAL_FAULT: config/io_map.json: " "$TMP/mb.log" || fail "HAL_FAULT does not name config/io_map.json"
   echo "killed: firmware went safe with HAL_FAULT";;
 realtime)
   # The plant advances on the server's wall clock, the firmware on its own (--realtime): two
@@ -151,6 +153,8 @@ restart)
   age=$(grep -o 'ALARM HAL_FAULT.*down for [0-9]* ms\|ALARM HAL_FAULT.*are [0-9]* ms old' "$TMP/mb.log" | grep -o '[0-9][0-9]* ms' | head -1 | tr -d ' ms')
   echo "HAL_FAULT after ${age} ms without inputs (watchdog 200 ms)"
   [ -n "$age" ] && [ "$age" -ge 200 ] && [ "$age" -lt 1000 ] || fail "HAL_FAULT after '$age' ms"
+  # Neither --io-map nor --config-dir: the alarm names the default map relative to the repo.
+  grep -q "ALARM HAL_FAULT: config/io_map.json: " "$TMP/mb.log" || { cat "$TMP/mb.log"; fail "HAL_FAULT does not name config/io_map.json"; }
   start_server
   wait_log "link up" 1 10
   sleep 1

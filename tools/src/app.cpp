@@ -10,7 +10,8 @@ namespace rowfeed::tools {
 
 void add_common_options(CLI::App& cmd, CommonOptions& o) {
   cmd.add_option("--config-dir", o.config_dir, "folder with symbols.json, sim.json, machine.json")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->each([&o](const std::string&) { o.config_dir_given = true; });
   cmd.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
@@ -27,6 +28,14 @@ void apply_log_level(const std::string& level) {
 
 std::string config_file(const CommonOptions& o, const std::string& name) {
   return (std::filesystem::path(o.config_dir) / name).string();
+}
+
+std::string shown_config_dir(const CommonOptions& o) {
+  return !o.config_dir_given && o.config_dir == ROWFEED_CONFIG_DIR ? std::string("config") : o.config_dir;
+}
+
+std::string shown_config_file(const CommonOptions& o, const std::string& name) {
+  return (std::filesystem::path(shown_config_dir(o)) / name).string();
 }
 
 void add_backend_options(CLI::App& cmd, rig::BackendChoice& b) {

@@ -167,9 +167,13 @@ void run_replay(const DemOptions& o) {
 
 // A surrogate table against cells another model decided (recorded by cycletest --picks).
 void run_check_surrogate(const DemOptions& o) {
-  const std::string table_path =
-      o.table_path.empty() ? (std::filesystem::path(o.common.config_dir) / ".." / "data" / "surrogate_72.json").lexically_normal().string()
-                           : o.table_path;
+  // The default table sits in the data folder beside the config folder; the output names it
+  // beside the config folder as shown (data/surrogate_72.json for the built-in default).
+  const auto beside_config = [](const std::string& config_dir) {
+    return (std::filesystem::path(config_dir) / ".." / "data" / "surrogate_72.json").lexically_normal().string();
+  };
+  const std::string table_path = o.table_path.empty() ? beside_config(o.common.config_dir) : o.table_path;
+  const std::string table_shown = o.table_path.empty() ? beside_config(shown_config_dir(o.common)) : o.table_path;
   const auto table = dem::SurrogatePlugModel::load(table_path).table();
   const auto loaded = load_pick_records(o.check_path);
   std::vector<PickRecord> records;
@@ -181,7 +185,7 @@ void run_check_surrogate(const DemOptions& o) {
   }
   const SurrogateCheck c = check_surrogate(table, records);
   if (c.picks == 0) throw rowfeed::ConfigError("dem: --check-surrogate: " + o.check_path + " holds no pick of a seedling");
-  std::printf("surrogate %s against %d picks of %s (plug model: %s)\n", table_path.c_str(), c.picks,
+  std::printf("surrogate %s against %d picks of %s (plug model: %s)\n", table_shown.c_str(), c.picks,
               o.check_path.c_str(), models.c_str());
   std::printf("                recorded      table  rms difference\n");
   std::printf("mass lost      %9.3f  %9.3f  %9.3f\n", c.recorded_mass_lost, c.table_mass_lost, c.rms_mass_lost);

@@ -161,6 +161,8 @@ PlantServer::PlantServer(const PlantServerOptions& o) : impl_(std::make_unique<I
   auto& I = *impl_;
   I.opt = o;
   const std::string map_path = o.io_map.empty() ? config_file(o.common, "io_map.json") : o.io_map;
+  // Messages name the map as the user gave it, or the default in the config folder as shown.
+  const std::string map_shown = o.io_map.empty() ? shown_config_file(o.common, "io_map.json") : o.io_map;
   I.map = IoMap::load(map_path);
   const Endpoint ep = Endpoint::parse(o.listen);
   const bool loopback = ep.host.rfind("127.", 0) == 0 || ep.host == "localhost";
@@ -169,9 +171,9 @@ PlantServer::PlantServer(const PlantServerOptions& o) : impl_(std::make_unique<I
   const rig::ConfigFolder config = config_folder(o.common);
   I.rig = std::make_unique<rig::Rig>(config, o.world);
   I.period = I.rig->task_config().period;  // plc.json: the controller must scan at the same
-  I.map.check_covers(config.symbols, map_path);
+  I.map.check_covers(config.symbols, map_shown);
   for (const auto& [name, b] : I.map.axes)
-    if (!I.rig->sim()->pulse_axis(name)) throw ConfigError(map_path + ": axes." + name + ": the plant has no such axis");
+    if (!I.rig->sim()->pulse_axis(name)) throw ConfigError(map_shown + ": axes." + name + ": the plant has no such axis");
   I.door = std::make_unique<hal::sim::SimBackdoor>(*I.rig->sim());
 
   int n_coils = kForceValue + 100, n_di = 1, n_hr = 1, n_ir = kScoreRegs + 12;

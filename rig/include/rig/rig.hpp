@@ -37,6 +37,10 @@ namespace rowfeed::rig {
 /// The configuration folder (config/), every file read and checked once.
 struct ConfigFolder {
   std::string dir;
+  /// The folder as messages name it: as the user gave it, or "config" for the built-in
+  /// default (an absolute path of the machine the binary was built on would mean nothing
+  /// to the reader). Files are read from `dir`.
+  std::string shown_dir;
   hal::SymbolTable symbols;           ///< symbols.json
   nlohmann::json sim_map;             ///< sim.json: symbols -> plant signals
   plant::MachineParams machine;       ///< machine.json
@@ -45,8 +49,10 @@ struct ConfigFolder {
   firmware::TaskConfig task;          ///< plc.json: scan period, watchdog (defaults when absent)
 
   /// Throws ConfigError naming the file and key.
-  static ConfigFolder load(const std::string& dir);
+  static ConfigFolder load(const std::string& dir, const std::string& shown_dir = "");
   std::string file(const std::string& name) const;
+  /// `name` in the folder as messages name it (shown_dir).
+  std::string shown(const std::string& name) const;
 };
 
 /// The plug models this build knows: analytic, dem, surrogate.
