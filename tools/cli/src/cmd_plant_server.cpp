@@ -47,6 +47,7 @@ void register_plant_server(CLI::App& app) {
   cmd->callback([common, o, score_out] {
     apply_log_level(common->log_level);
     o->config_dir = common->config_dir;
+    o->config_shown = shown_config_dir(*common);
     std::signal(SIGPIPE, SIG_IGN);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);

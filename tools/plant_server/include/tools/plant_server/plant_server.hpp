@@ -28,6 +28,7 @@ namespace rowfeed::tools {
 
 struct PlantServerOptions {
   std::string config_dir;  ///< the configuration folder (io_map.json, symbols.json, ...)
+  std::string config_shown;  ///< the folder as messages name it (as the user gave it); empty: config_dir
   std::string listen = "127.0.0.1:1502";
   std::string io_map;  ///< empty: config/io_map.json
   rig::WorldChoice world;
