@@ -146,7 +146,12 @@ ModbusBackend::ModbusBackend(const hal::SymbolTable& symbols, IoMap map, Endpoin
       endpoint_(std::move(endpoint)),
       lockstep_(lockstep),
       origin_(std::move(origin)),
-      impl_(std::make_unique<Impl>()) {}
+      impl_(std::make_unique<Impl>()) {
+  if (lockstep_) {
+    map_.response_timeout_ms = std::max(map_.response_timeout_ms, kLockstepResponseTimeoutMs);
+    map_.watchdog_ms = std::max(map_.watchdog_ms, kLockstepWatchdogMs);
+  }
+}
 
 ModbusBackend::~ModbusBackend() = default;
 

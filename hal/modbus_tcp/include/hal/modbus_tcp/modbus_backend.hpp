@@ -23,7 +23,10 @@
 /// than kMaxQueuedCommands waiting, is ErrorKind::device.
 ///
 /// Lockstep (a map with "lockstep" and lockstep=true): write() ends with step = ack + 1, and
-/// the server advances its plant one period before it answers.
+/// the server advances its plant one period before it answers. The plant then waits for the
+/// controller, so nothing is late in wall time: the response timeout is at least
+/// kLockstepResponseTimeoutMs and the watchdog at least kLockstepWatchdogMs, so that a host
+/// busy with other work for a moment does not close the link and lose a step.
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -53,6 +56,9 @@ struct LinkStats {
 
 class ModbusBackend : public hal::Backend {
  public:
+  static constexpr int kLockstepResponseTimeoutMs = 1000;
+  static constexpr int kLockstepWatchdogMs = 3000;
+
   ModbusBackend(const hal::SymbolTable& symbols, IoMap map, Endpoint endpoint, bool lockstep = false,
                 std::string origin = "io map");
   ~ModbusBackend() override;
