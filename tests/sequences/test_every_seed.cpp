@@ -81,14 +81,16 @@ TEST_CASE("every seed 1-50 finishes both trays with no alarm at 24/min", "[cycle
   check_seeds(24);
 }
 
-TEST_CASE("a 10-tray run picks every tray", "[cycletest][trays]") {
-  const auto r = run(test::config(), 24, 1, 10);
-  INFO(r.alarm.value_or("no alarm"));
-  CHECK_FALSE(r.alarm);
-  CHECK(r.rows == 120);
-  CHECK(r.cells == 720);
-  // Every tray change but the run's first tray costs at most its one late row.
-  CHECK(r.late_cycles <= 9);
+TEST_CASE("1 to 10 trays: every tray of the run is picked", "[cycletest][trays]") {
+  for (int trays = 1; trays <= 10; ++trays) {
+    const auto r = run(test::config(), 24, 1, trays);
+    INFO(trays << " trays: " << r.alarm.value_or("no alarm"));
+    CHECK_FALSE(r.alarm);
+    CHECK(r.rows == 12 * trays);
+    CHECK(r.cells == 72 * trays);
+    // Each tray change costs at most the one late row that waits for the conveyor.
+    CHECK(r.late_cycles <= trays - 1);
+  }
 }
 
 TEST_CASE("10 ms of bounce on every switch: the filtered machine still finishes a tray",
