@@ -274,3 +274,17 @@ TEST_CASE("write_file_atomic: the whole text or an error naming the file, no tem
   CHECK_THROWS_AS(write_file_atomic(dir.string(), "x"), WriteError);  // a folder
   std::filesystem::remove_all(dir);
 }
+
+TEST_CASE("write_file_atomic: a device is written in place, never replaced by a file") {
+  // Renaming a temporary over /dev/full would turn the device into a regular file (as root).
+  REQUIRE(std::filesystem::is_character_file("/dev/full"));
+  try {
+    write_file_atomic("/dev/full", "x");
+    FAIL("no error");
+  } catch (const WriteError& e) {
+    CHECK_THAT(e.what(), Catch::Contains("/dev/full: cannot write: write"));
+  }
+  CHECK(std::filesystem::is_character_file("/dev/full"));
+  write_file_atomic("/dev/null", "discarded\n");
+  CHECK(std::filesystem::is_character_file("/dev/null"));
+}

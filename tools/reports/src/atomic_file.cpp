@@ -23,12 +23,43 @@ mode_t create_mode() {
   return static_cast<mode_t>(0666 & ~mask);
 }
 
+// Every byte of `text` to fd; false with errno set on a failed write.
+bool write_all(int fd, const std::string& text) {
+  const char* p = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+// A device, pipe or socket (/dev/stdout, a FIFO, /dev/full) is written in place: renaming a
+// temporary file over it would replace the device node with a regular file.
+void write_in_place(const std::string& path, const std::string& text) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_TRUNC);
+  if (fd < 0) fail(path, "open", errno);
+  if (!write_all(fd, text)) {
+    const int err = errno;
+    ::close(fd);
+    fail(path, "write", err);
+  }
+  if (::close(fd) != 0) fail(path, "close", errno);
+}
+
 }  // namespace
 
 void write_file_atomic(const std::string& path, const std::string& text) {
   if (path.empty()) throw WriteError("cannot write: empty file name");
   const std::filesystem::path target(path);
   if (std::filesystem::is_directory(target)) fail(path, "it is a folder", 0);
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) return write_in_place(path, text);
   const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
   std::string tmpl = (dir / ("." + target.filename().string() + ".tmp.XXXXXX")).string();
   std::vector<char> name(tmpl.begin(), tmpl.end());
@@ -41,17 +72,7 @@ void write_file_atomic(const std::string& path, const std::string& text) {
     ::unlink(tmp.c_str());
     fail(path, what, err);
   };
-  const char* p = text.data();
-  std::size_t left = text.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      abandon("write", errno);
-    }
-    p += n;
-    left -= static_cast<std::size_t>(n);
-  }
+  if (!write_all(fd, text)) abandon("write", errno);
   if (::fchmod(fd, create_mode()) != 0) abandon("chmod", errno);
   if (::fsync(fd) != 0) abandon("fsync", errno);
   if (::close(fd) != 0) {

@@ -17,6 +17,8 @@ class WriteError : public std::runtime_error {
 /// Write `text` to `path` atomically: readers see the old file or the whole new one, never a
 /// part. The new file gets the mode a plain create would give (0666 less the umask). Throws
 /// WriteError("PATH: cannot write: REASON") and leaves no temporary file behind on failure.
+/// A target that exists and is not a regular file (a device, a FIFO, /dev/stdout) is written
+/// in place, every write checked: renaming over it would replace the device with a file.
 void write_file_atomic(const std::string& path, const std::string& text);
 
 }  // namespace rowfeed::tools
