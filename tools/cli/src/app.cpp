@@ -26,10 +26,6 @@ void apply_log_level(const std::string& level) {
   }
 }
 
-std::string config_file(const CommonOptions& o, const std::string& name) {
-  return (std::filesystem::path(o.config_dir) / name).string();
-}
-
 std::string shown_config_dir(const CommonOptions& o) {
   return !o.config_dir_given && o.config_dir == ROWFEED_CONFIG_DIR ? std::string("config") : o.config_dir;
 }

@@ -220,8 +220,9 @@ void register_cycletest(CLI::App& app) {
   cmd->add_option("--seeds", o->seeds, "run this many seeds (seed, seed+1, ...): means, pooled figures with 95 % intervals beside the trial; alarmed runs apart")
       ->check(CLI::Range(1, 1000));
   cmd->add_option("--dem-params", o->test.dem_params_file, "--plug dem: DEM parameters, JSON (keys of DemParams, e.g. inertia_scale)");
-  cmd->add_option("--plug", o->test.plug, "plug model: analytic, dem (particles, slow), surrogate (table fitted from dem)")
-      ->check(CLI::IsMember({"analytic", "dem", "surrogate"}))
+  // The registry is the one list of plug models: a model added there is offered here.
+  cmd->add_option("--plug", o->test.plug, "plug model: " + rig::plug_models().summary())
+      ->check(CLI::IsMember(rig::plug_models().names()))
       ->capture_default_str();
   cmd->add_option("--recipe", o->test.recipe_file, "recipe JSON (default config/recipes/tray<N>.json)");
   cmd->add_option("--fault", o->test.faults, "inject a plant fault NAME:KIND[@SECONDS]");

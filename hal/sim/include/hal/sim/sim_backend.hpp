@@ -93,7 +93,6 @@ class SimBackend : public hal::Backend {
 
   plant::Machine& machine() { return world_.machine(); }
   const plant::MachineState& state() const { return world_.machine().state(); }
-  plant::World& world() { return world_; }
   const Panel& panel() const { return panel_; }
   /// Plant time, advanced by write().
   Duration plant_time() const { return t_; }

@@ -21,8 +21,6 @@ struct CommonOptions {
 void add_common_options(CLI::App& cmd, CommonOptions& o);
 void apply_log_level(const std::string& level);
 
-/// Path of a file in the configuration folder.
-std::string config_file(const CommonOptions& o, const std::string& name);
 /// The configuration folder as messages name it: as given with --config-dir, or "config"
 /// (the repo's folder) for the built-in default, whose absolute path is the build machine's
 /// and means nothing to the reader.
