@@ -46,7 +46,7 @@ IoBinding::IoBinding(hal::Backend& backend, ProcessImage& image, std::vector<std
       case hal::Area::input:
         if (!is_bit) break;
         if (auto* d = backend_.digital_input(s.name)) {
-          digital_in_.push_back({s.address, d, s.input_filter});
+          digital_in_.push_back({s.address, d, s.input_filter, s.name});
         } else {
           missing.push_back("digital input " + s.name + " (" + s.address.str() + ")");
         }
@@ -96,21 +96,40 @@ IoBinding::IoBinding(hal::Backend& backend, ProcessImage& image, std::vector<std
 
 IoBinding::~IoBinding() = default;
 
+Duration IoBinding::input_edge_time(std::string_view symbol) const {
+  for (const auto& in : digital_in_)
+    if (in.name == symbol) return in.edge;
+  throw rowfeed::ConfigError("input_edge_time: '" + std::string(symbol) + "' is not a bound digital input");
+}
+
 void IoBinding::read(Duration now, Duration period) {
   backend_.read(now, period);
   for (auto& in : digital_in_) {
     const bool raw = in.device->value();
     if (first_read_ || raw == in.filtered) {
+      if (raw != in.raw) in.agree_since = now;
+      // Back to the old state for two filter times: what began was a glitch, not a change
+      // (within a burst, the old state may come back for up to a filter time and more).
+      if (in.differing && now - in.agree_since >= 2 * in.filter) in.differing = false;
       in.filtered = raw;
       in.pending = false;
-    } else if (!in.pending) {
-      in.pending = true;
-      in.since = now;
+    } else {
+      if (!in.differing) {
+        in.differing = true;
+        in.first_differ = now;
+      }
+      if (!in.pending) {
+        in.pending = true;
+        in.since = now;
+      }
     }
     if (in.pending && now - in.since >= in.filter) {
       in.filtered = raw;
       in.pending = false;
+      in.differing = false;
+      in.edge = in.first_differ;
     }
+    in.raw = raw;
     image_.set_bit(in.address, in.filtered);
   }
   first_read_ = false;

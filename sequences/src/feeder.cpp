@@ -56,7 +56,7 @@ FeederProgram::FeederProgram(Recipe recipe, firmware::ProcessImage& image, firmw
       horizontal_(io.axis("horizontal")),
       vertical_(io.axis("vertical")),
       spread_(io.axis("spread")),
-      homing_(HomingPlan::feeder_default(), image, io),
+      homing_(HomingPlan::feeder_default(), image, io, alarms),
       chain_("feeder"),
       rod_extend_(image.bit("Q_ROD_EXTEND")),
       rod_retract_(image.bit("Q_ROD_RETRACT")),
@@ -82,6 +82,13 @@ FeederProgram::FeederProgram(Recipe recipe, firmware::ProcessImage& image, firmw
   h_motion_ = recipe_.at_rate(recipe_.horizontal, recipe_.horizontal_limit);
   v_motion_ = recipe_.at_rate(recipe_.vertical, recipe_.vertical_limit);
   s_motion_ = recipe_.at_rate(recipe_.spread, recipe_.spread_limit);
+  for (const AxisHoming& a : homing_.plan().axes) {
+    if (a.release_mm <= 0.0) continue;
+    std::string up = a.axis.substr(0, 1);
+    for (char& c : up) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    cams_.push_back({&io.axis(a.axis), image.bit(a.home_switch), a.home_switch, up + "_LOST_STEPS", a.direction,
+                     a.reference_mm, a.release_mm, a.release_tolerance_run_mm, a.close_tolerance_run_mm});
+  }
   build();
 }
 
@@ -137,7 +144,7 @@ void FeederProgram::build() {
   ready_step_ = chain_.add_step("READY");
   const int check =
       chain_.add_step("CHECK_TRAY", {}, hal::from_seconds(recipe_.tray_change_supervision_s), "TRAY_MISSING",
-                      "no tray under the arm (I_TRAY_PRESENT / I_TRAY_INDEXED)");
+                      "no tray indexed under the arm: after a change, I_TRAY_PRESENT must see the gap between trays and the next tray, then I_TRAY_INDEXED close");
   const int to_row = chain_.add_step(
       "TO_ROW",
       act(
@@ -209,7 +216,7 @@ void FeederProgram::build() {
             const bool more = trays_to_run_ == 0 || counters_.trays + 1 < trays_to_run_;
             if (last_row && more) {
               changing_tray_ = true;
-              tray_left_ = false;
+              tray_left_ = tray_gap_seen_ = next_tray_seen_ = false;
               tray_advance_.set(true);
             }
             spread_.move_absolute((recipe_.claws - 1) * (recipe_.cup_pitch_mm - recipe_.tray_pitch_mm),
@@ -337,7 +344,40 @@ void FeederProgram::record_step_time(Duration now) {
   }
 }
 
+void FeederProgram::watch_cam(CamWatch& c) {
+  const double away_mm = -c.direction * c.axis->status().commanded_position_mm;
+  c.history[c.scans++ % c.history.size()] = {now_, away_mm};
+  const bool closed = c.home.get();
+  const bool edge = closed != c.was_closed;
+  c.was_closed = closed;
+  if (!edge || !running_ || !homing_.homed()) return;
+  // The count at the last scan read no later than the contact's move (the oldest kept when
+  // the move is older than the history).
+  const Duration moved = io_.input_edge_time(c.symbol);
+  const std::size_t kept = std::min(c.scans, c.history.size());
+  double at_mm = c.history[(c.scans - kept) % c.history.size()].second;
+  for (std::size_t i = c.scans - kept; i < c.scans; ++i) {
+    const auto& [t, mm] = c.history[i % c.history.size()];
+    if (t <= moved) at_mm = mm;
+  }
+  char text[220];
+  if (!closed && at_mm > c.release_mm + c.tolerance_mm) {
+    std::snprintf(text, sizeof text,
+                  "%s let go at %.2f mm by the pulses, past where it does (%.2f + %.2f mm): the drive does not "
+                  "follow its pulses",
+                  c.symbol.c_str(), at_mm, c.release_mm, c.tolerance_mm);
+    raise(c.alarm, text);
+  } else if (closed && at_mm < c.reference_mm - c.tolerance_close_mm) {
+    std::snprintf(text, sizeof text,
+                  "%s closed at %.2f mm by the pulses, short of where it does (%.2f - %.2f mm): the drive does not "
+                  "follow its pulses",
+                  c.symbol.c_str(), at_mm, c.reference_mm, c.tolerance_close_mm);
+    raise(c.alarm, text);
+  }
+}
+
 void FeederProgram::monitor() {
+  for (CamWatch& c : cams_) watch_cam(c);
   // Overtravel limits are never reached in operation: one closing stops the machine.
   if (h_end_edge_(h_end_.get())) raise("H_OVERTRAVEL", "horizontal far-end overtravel limit I_H_END closed");
   if (v_low_edge_(v_low_.get())) raise("V_OVERTRAVEL", "vertical lower overtravel limit I_V_LOW closed");
@@ -363,6 +403,7 @@ void FeederProgram::monitor() {
 
 void FeederProgram::update(Duration now, Duration period) {
   now_ = now;
+  period_ = period;
   homing_.set_now(now);
 
   const bool start = start_edge_(start_button_.get()) || start_request_;
@@ -419,9 +460,24 @@ void FeederProgram::update(Duration now, Duration period) {
     stopping_ = false;
   }
   if (changing_tray_) {
-    // The changer runs beside the sequence: the old tray leaves, the stop catches the next.
+    // The changer runs beside the sequence: the old tray leaves the stop, the gap between
+    // trays passes the present sensor, the next tray covers it and runs on to the stop.
     if (!tray_indexed_.get()) tray_left_ = true;
-    if (tray_left_ && tray_indexed_.get() && tray_present_.get()) {
+    if (tray_left_ && !tray_present_.get()) tray_gap_seen_ = true;
+    if (tray_gap_seen_ && tray_present_.get() && !next_tray_seen_) {
+      next_tray_seen_ = true;
+      next_tray_at_ = now;
+    }
+    const bool indexed = next_tray_seen_ && tray_indexed_.get() && tray_present_.get();
+    const Duration travel = now - next_tray_at_;
+    if (indexed && travel < hal::from_seconds(recipe_.tray_index_min_s)) {
+      char text[200];
+      std::snprintf(text, sizeof text,
+                    "I_TRAY_INDEXED closed %.3f s after I_TRAY_PRESENT saw the next tray, sooner than its "
+                    "travel to the stop allows (%.3f s): the indexed switch sticks",
+                    hal::to_seconds(travel), recipe_.tray_index_min_s);
+      raise("TRAY_INDEX_EARLY", text);
+    } else if (indexed) {
       tray_advance_.set(false);
       changing_tray_ = false;
       ++counters_.tray_changes;

@@ -1,5 +1,7 @@
 #include "sequences/homing.hpp"
 
+#include <cstdio>
+
 #include "sequences/actions.hpp"
 
 namespace rowfeed::sequences {
@@ -9,16 +11,22 @@ using firmware::Term;
 
 HomingPlan HomingPlan::feeder_default() {
   HomingPlan p;
+  // The home switches let go 0.5 mm past their closing point (their hysteresis: machine.json),
+  // so at reference 1.0 + 0.5 mm. A drive following 30 % of its pulses lets go at
+  // 1.0 + 0.5 / 0.3 = 2.67 mm in the homing check, and at 1.5 / 0.3 = 5.0 mm when it starts
+  // from rest at 0.
   p.axes = {
-      {"vertical", "I_V_HOME", -1.0, 100.0, 5.0, 2000.0, 8.0, 1.0, std::chrono::seconds(8)},
-      {"horizontal", "I_H_HOME", -1.0, 200.0, 5.0, 2000.0, 8.0, 1.0, std::chrono::seconds(10)},
-      {"spread", "I_SPREAD_GATHERED", -1.0, 150.0, 5.0, 2000.0, 8.0, 1.0, std::chrono::seconds(10)},
+      {"vertical", "I_V_HOME", -1.0, 100.0, 5.0, 2000.0, 8.0, 1.0, 1.5, 0.5, 2.5, 0.6, std::chrono::seconds(8)},
+      {"horizontal", "I_H_HOME", -1.0, 200.0, 5.0, 2000.0, 8.0, 1.0, 1.5, 0.5, 2.5, 0.6, std::chrono::seconds(10)},
+      // The claws run between two switches, so their own travel shows a loss.
+      {"spread", "I_SPREAD_GATHERED", -1.0, 150.0, 5.0, 2000.0, 8.0, 1.0, 0.0, 0.5, 2.0, 0.6, std::chrono::seconds(10)},
   };
   return p;
 }
 
-HomingSteps::HomingSteps(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io)
-    : plan_(std::move(plan)), image_(image), io_(io) {
+HomingSteps::HomingSteps(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io,
+                         firmware::AlarmList& alarms)
+    : plan_(std::move(plan)), image_(image), io_(io), alarms_(alarms) {
   records_.push_back({"rod", {}, {}, false});
   for (const auto& a : plan_.axes) records_.push_back({a.axis, {}, {}, false});
 }
@@ -73,15 +81,18 @@ HomingSteps::Built HomingSteps::build(StepChain& chain) {
     const int slow = chain.add_step(
         up + "_SLOW", act([&axis, a] { axis.move_velocity(a.direction * a.slow_mm_s, a.accel_mm_s2); }),
         a.supervision, alarm, text + " (slow approach)");
-    const int set =
-        chain.add_step(up + "_SET",
-                       act([&axis, a] { axis.stop(a.accel_mm_s2); }, {},
-                           [this, &axis, &rec, a] {
-                             axis.set_position(a.direction < 0 ? a.reference_mm : -a.reference_mm);
-                             rec.finished = now_;
-                             rec.done = true;
-                           }),
-                       a.supervision, alarm, text + " (final stop)");
+    const bool cam_check = a.release_mm > 0.0;
+    auto finish = [this, &rec] {
+      rec.finished = now_;
+      rec.done = true;
+    };
+    const int set = chain.add_step(up + "_SET",
+                                   act([&axis, a] { axis.stop(a.accel_mm_s2); }, {},
+                                       [&axis, a, cam_check, finish] {
+                                         axis.set_position(a.direction < 0 ? a.reference_mm : -a.reference_mm);
+                                         if (!cam_check) finish();
+                                       }),
+                                   a.supervision, alarm, text + " (final stop)");
 
     chain.add_transition(previous, fast, previous_exit);
     chain.add_transition(fast, brake, {{a.home_switch, [sw] { return sw.get(); }}});
@@ -90,8 +101,34 @@ HomingSteps::Built HomingSteps::build(StepChain& chain) {
         backoff, slow,
         {{a.axis + " stopped", stopped}, {"not " + a.home_switch, [sw] { return !sw.get(); }}});
     chain.add_transition(slow, set, {{a.home_switch, [sw] { return sw.get(); }}});
-    previous = set;
-    previous_exit = {{a.axis + " stopped", stopped}};
+    if (!cam_check) {
+      previous = set;
+      previous_exit = {{a.axis + " stopped", stopped}};
+      continue;
+    }
+    // Off the switch at the slow speed: it must let go where its hysteresis says.
+    const double limit_mm = a.release_mm + a.release_tolerance_mm;
+    const int cam = chain.add_step(
+        up + "_CAM",
+        act([&axis, a, limit_mm] { axis.move_absolute(-a.direction * (limit_mm + 1.0), a.slow_mm_s, a.accel_mm_s2); },
+            [this, &axis, sw, a, limit_mm, up] {
+              const double away_mm = -a.direction * axis.status().commanded_position_mm;
+              if (!sw.get() || away_mm <= limit_mm) return;
+              char msg[200];
+              std::snprintf(msg, sizeof msg,
+                            "%s still closed at %.2f mm by the pulses, past where it lets go (%.2f + %.2f mm): the "
+                            "drive does not follow its pulses",
+                            a.home_switch.c_str(), away_mm, a.release_mm, a.release_tolerance_mm);
+              alarms_.raise(up + "_HOME_CAM", msg, now_);
+            }),
+        a.supervision, alarm, text + " (off the switch)");
+    const int park = chain.add_step(
+        up + "_PARK", act([&axis, a] { axis.move_absolute(0.0, a.fast_mm_s / 2, a.accel_mm_s2); }, {}, finish),
+        a.supervision, alarm, text + " (back to 0)");
+    chain.add_transition(set, cam, {{a.axis + " stopped", stopped}});
+    chain.add_transition(cam, park, {{a.axis + " stopped", stopped}, {"not " + a.home_switch, [sw] { return !sw.get(); }}});
+    previous = park;
+    previous_exit = {{a.axis + " stopped", stopped}, {a.home_switch, [sw] { return sw.get(); }}};
   }
 
   const int homed = chain.add_step("HOMED", act([this] { homed_ = true; }));
@@ -101,7 +138,7 @@ HomingSteps::Built HomingSteps::build(StepChain& chain) {
 
 HomingProgram::HomingProgram(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io,
                              firmware::AlarmList& alarms)
-    : io_(io), alarms_(alarms), steps_(std::move(plan), image, io), chain_("homing") {
+    : io_(io), alarms_(alarms), steps_(std::move(plan), image, io, alarms), chain_("homing") {
   chain_.set_initial(steps_.build(chain_).first);
 }
 

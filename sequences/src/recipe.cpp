@@ -65,6 +65,7 @@ Recipe Recipe::from_json(const nlohmann::json& j, const std::string& origin) {
   in.read("move_supervision_s", r.move_supervision_s, 0.1, 60);
   in.read("rod_supervision_s", r.rod_supervision_s, 0.1, 60);
   in.read("tray_change_supervision_s", r.tray_change_supervision_s, 0.1, 120);
+  in.read("tray_index_min_s", r.tray_index_min_s, 0.0, 60);
   in.finish();  // a misspelt key first: it is the likely cause of a missing one
   // The machine's geometry and motion must be given (a default tray pitch or stroke is a
   // silent guess); name, rod coast, dwells, motion scaling and supervision times are optional.

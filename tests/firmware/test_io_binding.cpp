@@ -204,6 +204,44 @@ TEST_CASE("io binding: input filters hold back a change until it has lasted the 
   CHECK(img.bit("I_START").get());
 }
 
+TEST_CASE("io binding: the time a change began, before its bounce and its filter", "[io][filter]") {
+  auto j = nlohmann::json::parse(R"({"symbols": [{"name": "I_H_HOME", "address": "I0.0", "type": "BOOL"}]})");
+  const auto table = hal::SymbolTable::from_json(j, "t");
+  FakeBackend backend;
+  backend.populate(table, {});
+  ProcessImage img(table);
+  IoBinding io(backend, img, {});
+  auto& home = backend.din["I_H_HOME"]->v;
+  auto read_to = [&](int from_ms, int to_ms, bool v) {
+    home = v;
+    for (int ms = from_ms; ms <= to_ms; ++ms) io.read(Duration(ms * 1ms), 1ms);
+  };
+  read_to(0, 9, false);
+  CHECK(io.input_edge_time("I_H_HOME") == 0ms);
+  // Made at 10 ms, bouncing back at 11: taken at 19 (6.4 ms after 12), begun at 10.
+  read_to(10, 10, true);
+  read_to(11, 11, false);
+  read_to(12, 18, true);
+  CHECK_FALSE(img.bit("I_H_HOME").get());
+  read_to(19, 19, true);
+  CHECK(img.bit("I_H_HOME").get());
+  CHECK(io.input_edge_time("I_H_HOME") == 10ms);
+  // Broken at 30, a bounce at 31: begun at 30.
+  read_to(30, 30, false);
+  read_to(31, 31, true);
+  read_to(32, 39, false);
+  CHECK_FALSE(img.bit("I_H_HOME").get());
+  CHECK(io.input_edge_time("I_H_HOME") == 30ms);
+  // A glitch at 50, then the old state for 19 ms (beyond two filter times): the change that
+  // follows at 70 began at 70, not 50.
+  read_to(50, 50, true);
+  read_to(51, 69, false);
+  read_to(70, 77, true);
+  CHECK(img.bit("I_H_HOME").get());
+  CHECK(io.input_edge_time("I_H_HOME") == 70ms);
+  CHECK_THROWS_WITH(io.input_edge_time("I_NONE"), Catch::Contains("'I_NONE' is not a bound digital input"));
+}
+
 TEST_CASE("symbol table: filter_ms takes the S7-200 SMART's filter times, on digital inputs only",
           "[io][filter]") {
   auto table_with = [](const std::string& entry) {

@@ -96,7 +96,7 @@ TEST_CASE("after an E-stop: reset is refused while the loop is open, then the ma
 TEST_CASE("a stalled horizontal stepper is found by its home switch", "[feeder][lost_steps]") {
   // The PLC keeps pulsing a jammed drive and believes the pulses; only the home switch tells.
   SECTION("jammed on the way back: at A by its pulses, the home switch is open") {
-    Line l(1, {"horizontal:jammed@6.0"});  // homed by 5.0 s; the first return runs 5.8-6.3 s
+    Line l(1, {"horizontal:jammed@7.0"});  // homed by 6.1 s; the first return runs 6.8-7.3 s
     l.program.start();
     REQUIRE(l.run_until([&] { return l.rig.alarms().any_active(); }, 30.0));
     CHECK(l.rig.alarms().first_active()->name == "H_LOST_STEPS");
@@ -106,7 +106,7 @@ TEST_CASE("a stalled horizontal stepper is found by its home switch", "[feeder][
     require_outputs_safe(l);
   }
   SECTION("jammed at A: at the row by its pulses, the home switch is still closed") {
-    Line l(1, {"horizontal:jammed@6.6"});  // the arm is back at A, dropping
+    Line l(1, {"horizontal:jammed@7.6"});  // the arm is back at A, dropping
     l.program.start();
     REQUIRE(l.run_until([&] { return l.rig.alarms().any_active(); }, 30.0));
     CHECK(l.rig.alarms().first_active()->name == "H_LOST_STEPS");

@@ -34,8 +34,8 @@ TEST_CASE("the push rod's end switches are checked against its potentiometer", "
 }
 
 TEST_CASE("a vertical drive jammed at the top is found before the grip", "[feeder][lost_steps]") {
-  // Homed by 5.0 s, the arm waits raised: lowered by its pulses, I_V_HOME must let go.
-  Line l(1, {"vertical:jammed@5.1"});
+  // Homed by 6.06 s, the arm waits raised: lowered by its pulses, I_V_HOME must let go.
+  Line l(1, {"vertical:jammed@6.1"});
   CHECK(first_alarm(l) == "V_LOST_STEPS");
   l.task.scan();  // the scan after the alarm stops the machine
   CHECK(l.program.chain().active_name() == "IDLE");  // stopped, to be homed again after a reset
@@ -52,10 +52,10 @@ TEST_CASE("an overtravel limit closing stops the machine", "[feeder][overtravel]
 
 TEST_CASE("running, READY does not wait for ever for an arm that never reads raised", "[feeder][plausibility]") {
   // I_V_HOME's wire breaks while the arm is up after homing: READY would wait for it.
-  Line l(1, {"v_home:broken_wire@5.05"});
+  Line l(1, {"v_home:broken_wire@6.06"});
   const std::string alarm = first_alarm(l, 30.0);
   CHECK((alarm == "NOT_AT_HOME" || alarm == "V_LOST_STEPS"));
-  CHECK(l.t() < 5.05 + 3.0 + 0.5);  // within the move supervision (3 s)
+  CHECK(l.t() < 6.06 + 3.0 + 0.5);  // within the move supervision (3 s)
 }
 
 TEST_CASE("every seedling is in one place through a row, and an E-stop leaves them where they are",
@@ -88,4 +88,74 @@ TEST_CASE("every seedling is in one place through a row, and an E-stop leaves th
   CHECK(row.in_cups == f.handling().score().success);
   CHECK(row.failed == f.handling().score().not_picked + f.handling().score().broken + f.handling().score().missed_cup);
   CHECK(row.in_cups + row.failed == f.handling().score().seedlings);
+}
+
+TEST_CASE("a drive that follows 30 % of its pulses is found where its home switch lets go or closes",
+          "[feeder][lost_steps]") {
+  // Homing ends with a slow move off each home switch (AxisHoming::release_mm): with the fault
+  // from power-up, I_H_HOME lets go at 1.0 + 0.5 / 0.3 = 2.67 mm by the pulses, past 1.5 + 0.5.
+  SECTION("from power-up: the homing's cam check") {
+    Line l(1, {"horizontal:slow@0"});
+    CHECK(first_alarm(l) == "HORIZONTAL_HOME_CAM");
+    CHECK(l.program.counters().rows == 0);
+    CHECK(l.rig.alarms().first_active()->text.find("I_H_HOME still closed at") == 0);  // homing
+  }
+  // From rest at 0 (1.0 mm inside the switch) it lets go at 1.5 / 0.3 = 5 mm, past 1.5 + 2.0.
+  SECTION("from rest at the top, after homing: the first lowering") {
+    {
+      Line ref;
+      ref.program.start();
+      REQUIRE(ref.run_until([&] { return ref.t() >= 6.2; }, 10.0));
+      REQUIRE(ref.program.chain().active_name() == "TO_ROW");  // the vertical waits at the top
+    }
+    Line l(1, {"vertical:slow@6.2"});
+    CHECK(first_alarm(l) == "V_LOST_STEPS");
+    CHECK(l.rig.alarms().first_active()->text.find("I_V_HOME let go at") == 0);
+    CHECK(l.program.counters().rows == 0);
+  }
+  // Starting as the carriage passes the switch's release point while parking, the count still
+  // lets go about where it should; the switch closes on a return only as the pulses near 0,
+  // short of the 1.0 mm where it closes (by the second row: the first closes at 0.4 mm).
+  SECTION("from the switch's release point: the return") {
+    Line l(1, {"horizontal:slow@4.393"});
+    CHECK(first_alarm(l) == "H_LOST_STEPS");
+    CHECK(l.rig.alarms().first_active()->text.find("I_H_HOME closed at") == 0);
+    CHECK(l.program.counters().rows <= 1);
+  }
+}
+
+TEST_CASE("fault-free at 16 to 26 picks a minute, the home switches' cam checks stay quiet", "[feeder][lost_steps]") {
+  for (double rate : {16.0, 20.0, 24.0, 26.0}) {
+    INFO(rate << " /min");
+    Line l(1, {}, rate, 1);
+    CHECK(first_alarm(l, 120.0) == "");
+    CHECK(l.program.finished());
+    CHECK(l.program.counters().rows == 12);
+  }
+}
+
+TEST_CASE("the tray change is checked against the tray's travel", "[feeder][tray]") {
+  // The present sensor sits at mid tray: the next tray covers it 270 mm before the stop, 0.675 s
+  // at 400 mm/s, and I_TRAY_INDEXED may close no sooner than 0.3 s after (Recipe::tray_index_min_s).
+  Line l(2, {}, 24.0, 2);
+  l.program.start();
+  REQUIRE(l.run_until([&] { return l.program.changing_tray(); }, 60.0));
+  const double started = l.t();
+  SECTION("fault-free: the change ends once the next tray is at its stop") {
+    REQUIRE(l.run_until([&] { return !l.program.changing_tray(); }, 10.0));
+    CHECK(l.t() - started == Approx(600.0 / 400.0).margin(0.05));  // tray length + gap at 400 mm/s
+    CHECK_FALSE(l.rig.alarms().any_active());
+  }
+  SECTION("I_TRAY_INDEXED sticks closed as the gap between trays passes the present sensor") {
+    REQUIRE(l.run_until([&] { return l.t() >= started + 0.75; }, 1.0));
+    l.door.inject("tray_indexed:stuck_on");
+    REQUIRE(l.run_until([&] { return l.rig.alarms().any_active(); }, 5.0));
+    CHECK(l.rig.alarms().first_active()->name == "TRAY_INDEX_EARLY");
+    CHECK(l.t() - started < 1.0);
+  }
+  SECTION("I_TRAY_PRESENT sticks closed: no gap is seen, the change never ends") {
+    l.door.inject("tray_present:stuck_on");
+    REQUIRE(l.run_until([&] { return l.rig.alarms().any_active(); }, 20.0));
+    CHECK(l.rig.alarms().first_active()->name == "TRAY_MISSING");
+  }
 }

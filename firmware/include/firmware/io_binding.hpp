@@ -40,6 +40,13 @@ class IoBinding {
   /// backend.write(now, period).
   void write(Duration now, Duration period);
 
+  /// When digital input `symbol` began the change the program last saw: the first read that
+  /// differed from the old state, before its bounce and filter (a burst is one change while
+  /// the old state does not return for two filter times). 0 before any change. The program
+  /// sees the change a filter time or more later; this is when the contact moved. Throws
+  /// ConfigError for a symbol that is not a bound digital input.
+  Duration input_edge_time(std::string_view symbol) const;
+
   /// The axis as the program drives it (guarded: motion is dropped in the safe state).
   /// Throws ConfigError when `name` was not bound.
   hal::PulseAxis& axis(std::string_view name);
@@ -69,9 +76,13 @@ class IoBinding {
     hal::Address address;
     hal::DigitalInput* device;
     Duration filter;
+    std::string name;
     bool filtered = false;  ///< the state the program sees
     bool pending = false;   ///< the raw input has read !filtered since `since`
     Duration since{};
+    bool raw = false;        ///< the last read
+    bool differing = false;  ///< a change began at `first_differ` and has not been taken back
+    Duration first_differ{}, agree_since{}, edge{};
   };
   struct AnalogIn {
     hal::Address address;

@@ -113,6 +113,30 @@ class FeederProgram : public firmware::Program {
   // Always on: the rod's end switches against its potentiometer; READY waiting while running.
   firmware::TON rod_retracted_disagree_, rod_extended_disagree_, ready_wait_;
   firmware::R_TRIG h_end_edge_, v_low_edge_;
+  /// A home switch must let go and close where the axis's pulses say (AxisHoming::release_mm):
+  /// the commanded position of the last scans is kept to look up the count at the moment
+  /// the contact moved (IoBinding::input_edge_time), a bounce and a filter before the
+  /// program sees it.
+  struct CamWatch {
+    hal::PulseAxis* axis;
+    firmware::BitRef home;
+    std::string symbol, alarm;
+    double direction;     // of the approach to the switch (AxisHoming::direction)
+    double reference_mm;  // away from the switch, where it closes
+    double release_mm;    // away from the switch, where it lets go
+    double tolerance_mm, tolerance_close_mm;  // in operation
+    std::array<std::pair<Duration, double>, 64> history{};  // (scan, mm away from the switch)
+    std::size_t scans = 0;
+    bool was_closed = false;
+  };
+  std::vector<CamWatch> cams_;
+  void watch_cam(CamWatch& c);
+  // The tray change, as the sensors see it: the old tray leaves the stop (indexed opens),
+  // the gap between trays passes the present sensor, the next tray covers it, then reaches
+  // the stop no sooner than its travel allows.
+  bool tray_gap_seen_ = false;
+  bool next_tray_seen_ = false;
+  Duration next_tray_at_{};
 
   AxisMotion h_motion_, v_motion_, s_motion_;
   Mode mode_ = Mode::automatic;
@@ -122,6 +146,7 @@ class FeederProgram : public firmware::Program {
   bool running_ = false, stopping_ = false, finished_ = false, in_fault_ = false;
   bool changing_tray_ = false;  // the tray changer runs (beside the sequence)
   bool tray_left_ = false;      // during a change: the old tray has left the stop
+  Duration period_{};
   int row_ = 0;
   int idle_step_ = 0, ready_step_ = 0, wait_step_ = 0;
   Duration slot_{};  // when the present row was due to start

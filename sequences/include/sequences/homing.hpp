@@ -28,6 +28,16 @@ struct AxisHoming {
   /// Coordinate given to the switch point. Zero then lies this far inside the switch's band,
   /// so "at home" does not balance on the contact's edge.
   double reference_mm = 1.0;
+  /// Away from the switch, the coordinate where it lets go: reference_mm plus the switch's
+  /// hysteresis. 0 = not watched. An open-loop drive that follows only part of its pulses
+  /// comes back to the switch on its count, so where the switch lets go is where the loss
+  /// shows. Homing checks it in a slow move off the switch (<AXIS>_CAM), then parks at 0.
+  double release_mm = 0.0;
+  double release_tolerance_mm = 0.5;      ///< in the slow homing check (5 mm/s: lags ~0.05 mm)
+  /// In operation, at full acceleration (belt stretch, rotor lag, contact bounce beyond the
+  /// input filter): letting go measured up to 0.9 mm late, closing up to 0.4 mm late (24/min).
+  double release_tolerance_run_mm = 2.0;
+  double close_tolerance_run_mm = 0.6;
   Duration supervision = std::chrono::seconds(10);  ///< per step; beyond it the step alarms
 };
 
@@ -54,13 +64,16 @@ struct HomingRecord {
 /// ("HOMED").
 class HomingSteps {
  public:
-  HomingSteps(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io);
+  /// `alarms` takes the cam check's alarm (<AXIS>_HOME_CAM).
+  HomingSteps(HomingPlan plan, firmware::ProcessImage& image, firmware::IoBinding& io,
+              firmware::AlarmList& alarms);
   struct Built {
     int first;
     int last;
   };
   Built build(firmware::StepChain& chain);
   const std::vector<HomingRecord>& records() const { return records_; }
+  const HomingPlan& plan() const { return plan_; }
   bool homed() const { return homed_; }
   void clear() {
     homed_ = false;
@@ -72,6 +85,7 @@ class HomingSteps {
   HomingPlan plan_;
   firmware::ProcessImage& image_;
   firmware::IoBinding& io_;
+  firmware::AlarmList& alarms_;
   std::vector<HomingRecord> records_;
   Duration now_{};
   bool homed_ = false;

@@ -56,6 +56,10 @@ struct Recipe {
   double move_supervision_s = 3.0;
   double rod_supervision_s = 1.5;
   double tray_change_supervision_s = 8.0;
+  /// Shortest plausible time from I_TRAY_PRESENT seeing the next tray to I_TRAY_INDEXED, s:
+  /// the sensor sits at mid tray, 270 mm before the stop, 0.675 s at the changer's 400 mm/s
+  /// (machine.json); half of that, so a fast conveyor still passes.
+  double tray_index_min_s = 0.3;
 
   double cycle_period_s() const { return 60.0 / rate_per_min; }
   /// Speed/acceleration of an axis at the recipe's rate (scaled, then capped).
