@@ -10,26 +10,18 @@
 
 using namespace rowfeed;
 
-TEST_CASE("every fault at the pick, the return and the tray change: detected or harmless but the blind ones",
-          "[faults]") {
+TEST_CASE("every fault at the pick, the return and the tray change: detected or harmless", "[faults]") {
   tools::CampaignOptions o;
   o.steps = {"TO_ROW", "GRIP", "RETURN", "TRAY_CHANGE"};
   const tools::Campaign c = tools::run_fault_campaign(test::config(), o);
   REQUIRE(c.steps.size() == 4);
-  REQUIRE(c.runs.size() == 41 * 4);
+  REQUIRE(c.runs.size() == (41 + 1) * 4);  // every plant fault, and the I/O link lost
   CHECK(c.reference_rows == 24);
   CHECK(c.hangs() == 0);
   CHECK(c.crashes() == 0);
-  // A stepper that follows 30 % of its pulses both ways comes back to its home switch exactly:
-  // with end switches only (no encoder), nothing the PLC reads differs. Every other miss is a
-  // gap in the firmware's supervision.
-  // And I_TRAY_INDEXED sticking closed while the next tray is on its way ends the change with
-  // the tray short of its stop: no sensor tells that from a tray that has arrived.
-  const std::set<std::string> blind = {"horizontal:slow", "vertical:slow"};
   for (const auto& r : c.runs) {
     INFO(r.fault << " in " << r.step << ": " << r.alarm_text);
-    const bool blind_run = blind.count(r.fault) || (r.fault == "tray_indexed:stuck_on" && r.step == "TRAY_CHANGE");
-    if (!blind_run) CHECK(r.verdict != tools::Verdict::missed);
+    CHECK(r.verdict != tools::Verdict::missed);
     // A detected fault takes the outputs safe in the scan after the alarm.
     if (r.verdict == tools::Verdict::detected) CHECK(r.scans_to_safe.has_value());
     CHECK(r.places.drawn == r.places.in_cells + r.places.on_needles + r.places.in_cups + r.places.failed);
@@ -38,6 +30,20 @@ TEST_CASE("every fault at the pick, the return and the tray change: detected or 
   // a sticky I_ROD_EXTENDED that reads open is never needed (the grip ends on the potentiometer).
   for (const auto& r : c.runs)
     if (r.fault == "rod_extended:stuck_off") CHECK(r.verdict == tools::Verdict::harmless);
+  // A drive that follows 30 % of its pulses from rest at home lets go of its switch at
+  // 1.5 / 0.3 = 5 mm by the pulses instead of 1.5: H_LOST_STEPS on leaving for the next row.
+  // I_TRAY_INDEXED sticking closed mid-change closes sooner than the tray's 270 mm from the
+  // present sensor to the stop allows.
+  for (const auto& r : c.runs) {
+    if (r.fault == "horizontal:slow" && r.step == "RETURN") CHECK(r.alarm == "H_LOST_STEPS");
+    if (r.fault == "vertical:slow" && r.step == "TO_ROW") CHECK(r.alarm == "V_LOST_STEPS");
+    if (r.fault == "tray_indexed:stuck_on" && r.step == "TRAY_CHANGE") CHECK(r.alarm == "TRAY_INDEX_EARLY");
+    // The link's loss is the backend's error state, read in the next scan: safe at once.
+    if (r.fault == "link:lost") {
+      CHECK(r.alarm == "HAL_FAULT");
+      CHECK(r.scans_to_safe == std::optional<std::uint64_t>(1));
+    }
+  }
   // The rod jammed mid-grip: the extension's supervision (rod_supervision_s, 1.5 s from the
   // step's start) raises ROD_EXTEND_TIMEOUT and the next 1 ms scan is safe.
   const auto grip = std::find_if(c.steps.begin(), c.steps.end(), [](const auto& s) { return s.step == "GRIP"; });

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "common/config_error.hpp"
+#include "hal/sim/backdoor.hpp"
 #include "plant/machine.hpp"
 #include "rig/cycle_test.hpp"
 #include "tools/reports/text.hpp"
@@ -27,6 +28,10 @@ rig::CycleTestOptions test_options(const CampaignOptions& o) {
 }
 
 std::string alarm_name(const std::string& text) { return text.substr(0, text.find(':')); }
+
+// Not a plant fault: the I/O link drops (the HAL backend goes to its error state, as the Modbus
+// backend does when its connection is lost), injected through the sim backend's back door.
+constexpr const char* kLinkLost = "link:lost";
 
 // The steps of the fault-free run, each with the span of its first occurrence.
 std::vector<CampaignStep> timeline(const rig::ConfigFolder& config, const CampaignOptions& o, rig::RateResult& ref) {
@@ -78,12 +83,16 @@ FaultRun run_one(const rig::ConfigFolder& config, const CampaignOptions& o, cons
   rig::CycleTestOptions t = test_options(o);
   char at[64];
   std::snprintf(at, sizeof at, "@%.4f", f.at_s);
-  t.faults = {fault + at};
+  const bool link = fault == kLinkLost;
+  if (!link) t.faults = {fault + at};
   std::optional<std::uint64_t> onset;
   std::uint64_t scans = 0;
   t.on_scan = [&](hal::Duration now, const sequences::FeederProgram&, rig::Rig& rig) {
     ++scans;
-    if (!onset && hal::to_seconds(now) > f.at_s) onset = scans;
+    if (!onset && hal::to_seconds(now) > f.at_s) {
+      onset = scans;
+      if (link) hal::sim::SimBackdoor(*rig.sim()).fail_link(hal::ErrorKind::connection, "I/O link lost (fault campaign)");
+    }
     if (onset && !f.scans_to_safe && rig.io().in_safe_state()) f.scans_to_safe = scans - *onset;
   };
   try {
@@ -135,7 +144,9 @@ int Campaign::crashes() const {
 Campaign run_fault_campaign(const rig::ConfigFolder& config, const CampaignOptions& o,
                             const CampaignProgress& progress) {
   std::vector<std::string> faults;
-  for (const auto& [name, kind] : plant::Machine::list_faults()) {
+  auto names = plant::Machine::list_faults();
+  names.emplace_back("link", "lost");
+  for (const auto& [name, kind] : names) {
     const std::string f = name + ":" + kind;
     if (o.only.empty() || std::find(o.only.begin(), o.only.end(), name) != o.only.end() ||
         std::find(o.only.begin(), o.only.end(), f) != o.only.end())
