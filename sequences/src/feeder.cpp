@@ -351,14 +351,16 @@ void FeederProgram::watch_cam(CamWatch& c) {
   const bool edge = closed != c.was_closed;
   c.was_closed = closed;
   if (!edge || !running_ || !homing_.homed()) return;
-  // The count at the last scan read no later than the contact's move (the oldest kept when
-  // the move is older than the history).
+  // The contact moved after the read before the one that first saw it: the count at that
+  // earlier read is the most it can be held to (lenient by one scan's travel). A move older
+  // than the history (scans far shorter than the filter) is not placed: no guess.
   const Duration moved = io_.input_edge_time(c.symbol);
   const std::size_t kept = std::min(c.scans, c.history.size());
-  double at_mm = c.history[(c.scans - kept) % c.history.size()].second;
+  if (c.history[(c.scans - kept) % c.history.size()].first >= moved) return;
+  double at_mm = 0.0;
   for (std::size_t i = c.scans - kept; i < c.scans; ++i) {
     const auto& [t, mm] = c.history[i % c.history.size()];
-    if (t <= moved) at_mm = mm;
+    if (t < moved) at_mm = mm;
   }
   char text[220];
   if (!closed && at_mm > c.release_mm + c.tolerance_mm) {

@@ -12,14 +12,15 @@ using firmware::Term;
 HomingPlan HomingPlan::feeder_default() {
   HomingPlan p;
   // The home switches let go 0.5 mm past their closing point (their hysteresis: machine.json),
-  // so at reference 1.0 + 0.5 mm. A drive following 30 % of its pulses lets go at
-  // 1.0 + 0.5 / 0.3 = 2.67 mm in the homing check, and at 1.5 / 0.3 = 5.0 mm when it starts
-  // from rest at 0.
+  // so at reference 1.0 + 0.5 mm. Measured at 5 mm/s: the vertical at 1.6 mm, the
+  // horizontal at 1.97 mm (it trails its pulses against the belt's 20 N load), hence its
+  // larger allowance. A drive following 30 % of its pulses lets go at about 1.0 + 1.0 / 0.3 = 4.3 mm
+  // in the homing check, and at about 5 mm when it starts from rest at 0.
   p.axes = {
       {"vertical", "I_V_HOME", -1.0, 100.0, 5.0, 2000.0, 8.0, 1.0, 1.5, 0.5, 2.5, 0.6, std::chrono::seconds(8)},
-      {"horizontal", "I_H_HOME", -1.0, 200.0, 5.0, 2000.0, 8.0, 1.0, 1.5, 0.5, 2.5, 0.6, std::chrono::seconds(10)},
+      {"horizontal", "I_H_HOME", -1.0, 200.0, 5.0, 2000.0, 8.0, 1.0, 1.5, 0.9, 2.5, 0.6, std::chrono::seconds(10)},
       // The claws run between two switches, so their own travel shows a loss.
-      {"spread", "I_SPREAD_GATHERED", -1.0, 150.0, 5.0, 2000.0, 8.0, 1.0, 0.0, 0.5, 2.0, 0.6, std::chrono::seconds(10)},
+      {"spread", "I_SPREAD_GATHERED", -1.0, 150.0, 5.0, 2000.0, 8.0, 1.0, 0.0, 0.9, 2.5, 0.6, std::chrono::seconds(10)},
   };
   return p;
 }

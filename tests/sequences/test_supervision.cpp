@@ -93,7 +93,8 @@ TEST_CASE("every seedling is in one place through a row, and an E-stop leaves th
 TEST_CASE("a drive that follows 30 % of its pulses is found where its home switch lets go or closes",
           "[feeder][lost_steps]") {
   // Homing ends with a slow move off each home switch (AxisHoming::release_mm): with the fault
-  // from power-up, I_H_HOME lets go at 1.0 + 0.5 / 0.3 = 2.67 mm by the pulses, past 1.5 + 0.5.
+  // from power-up, the carriage covers 30 % of the pulses' 1.4 mm past the switch point, and
+  // I_H_HOME (which lets go 0.5 mm past it, 0.97 with the belt's load) is still closed.
   SECTION("from power-up: the homing's cam check") {
     Line l(1, {"horizontal:slow@0"});
     CHECK(first_alarm(l) == "HORIZONTAL_HOME_CAM");
@@ -117,7 +118,7 @@ TEST_CASE("a drive that follows 30 % of its pulses is found where its home switc
   // lets go about where it should; the switch closes on a return only as the pulses near 0,
   // short of the 1.0 mm where it closes (by the second row: the first closes at 0.4 mm).
   SECTION("from the switch's release point: the return") {
-    Line l(1, {"horizontal:slow@4.393"});
+    Line l(1, {"horizontal:slow@4.466"});  // mid HORIZONTAL_PARK (4.424-4.508 s)
     CHECK(first_alarm(l) == "H_LOST_STEPS");
     CHECK(l.rig.alarms().first_active()->text.find("I_H_HOME closed at") == 0);
     CHECK(l.program.counters().rows <= 1);

@@ -125,7 +125,7 @@ class FeederProgram : public firmware::Program {
     double reference_mm;  // away from the switch, where it closes
     double release_mm;    // away from the switch, where it lets go
     double tolerance_mm, tolerance_close_mm;  // in operation
-    std::array<std::pair<Duration, double>, 64> history{};  // (scan, mm away from the switch)
+    std::array<std::pair<Duration, double>, 512> history{};  // (scan, mm away): 51 ms at 0.1 ms scans
     std::size_t scans = 0;
     bool was_closed = false;
   };

@@ -33,7 +33,9 @@ struct AxisHoming {
   /// comes back to the switch on its count, so where the switch lets go is where the loss
   /// shows. Homing checks it in a slow move off the switch (<AXIS>_CAM), then parks at 0.
   double release_mm = 0.0;
-  double release_tolerance_mm = 0.5;      ///< in the slow homing check (5 mm/s: lags ~0.05 mm)
+  /// In the slow homing check (5 mm/s: a 20 ms scan and the filter add 0.15 mm). The feeder's
+  /// horizontal takes 0.9: against the belt's 20 N load it trails its pulses by ~0.5 mm.
+  double release_tolerance_mm = 0.5;
   /// In operation, at full acceleration (belt stretch, rotor lag, contact bounce beyond the
   /// input filter): letting go measured up to 0.9 mm late, closing up to 0.4 mm late (24/min).
   double release_tolerance_run_mm = 2.0;
