@@ -36,9 +36,10 @@ struct AxisHoming {
   /// In the slow homing check (5 mm/s: a 20 ms scan and the filter add 0.15 mm). The feeder's
   /// horizontal takes 0.9: against the belt's 20 N load it trails its pulses by ~0.5 mm.
   double release_tolerance_mm = 0.5;
-  /// In operation, at full acceleration (belt stretch, rotor lag, contact bounce beyond the
-  /// input filter): letting go measured up to 0.9 mm late, closing up to 0.4 mm late (24/min).
-  double release_tolerance_run_mm = 2.0;
+  /// In operation, each edge is placed at the contact's first move (IoBinding::input_edge_time),
+  /// so what is left is the carriage trailing its pulses at full acceleration (rotor lag, belt
+  /// stretch): fault-free from 8 to 40/min it let go at 1.6-3.3 mm and closed at 0.7-1.5 mm.
+  double release_tolerance_run_mm = 2.5;
   double close_tolerance_run_mm = 0.6;
   Duration supervision = std::chrono::seconds(10);  ///< per step; beyond it the step alarms
 };
