@@ -24,9 +24,17 @@ skip=(
   # sanitizer's cost, not the code. Its lockstep twin (plant_link:lockstep) does run.
   'hal_modbus:plant_link:realtime'
 )
-exclude=()
-[ ${#skip[@]} -gt 0 ] && exclude=(-E "$(IFS='|'; echo "${skip[*]}")")
-ctest --test-dir build-asan --output-on-failure -j"$(nproc)" --timeout 1800 "${exclude[@]}"
+# Run alone, after the rest: they judge the plant-server's latency and pace against the wall
+# clock (a slow client must not delay another by a scan period). Beside a CPU-bound sanitized
+# test on 2 cores, one read waited 196 ms for the CPU, not for the slow client.
+alone=(
+  'hal_modbus:plant-server: a client sending one byte per 90 ms'
+  'hal_modbus:plant-server: a client that stops reading its replies'
+  'hal_modbus:plant-server: with every slot held by idle connections'
+)
+join() { local IFS='|'; echo "$*"; }
+ctest --test-dir build-asan --output-on-failure -j"$(nproc)" --timeout 1800 -E "$(join "${skip[@]}" "${alone[@]}")"
+ctest --test-dir build-asan --output-on-failure -j1 --timeout 1800 -R "$(join "${alone[@]}")" -E "$(join "${skip[@]}")"
 
 status=0
 for t in config stepper plant_server; do
