@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 
@@ -84,9 +85,8 @@ FeederProgram::FeederProgram(Recipe recipe, firmware::ProcessImage& image, firmw
   s_motion_ = recipe_.at_rate(recipe_.spread, recipe_.spread_limit);
   for (const AxisHoming& a : homing_.plan().axes) {
     if (a.release_mm <= 0.0) continue;
-    std::string up = a.axis.substr(0, 1);
-    for (char& c : up) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-    cams_.push_back({&io.axis(a.axis), image.bit(a.home_switch), a.home_switch, up + "_LOST_STEPS", a.direction,
+    const std::string initial(1, static_cast<char>(std::toupper(static_cast<unsigned char>(a.axis.front()))));
+    cams_.push_back({&io.axis(a.axis), image.bit(a.home_switch), a.home_switch, initial + "_LOST_STEPS", a.direction,
                      a.reference_mm, a.release_mm, a.release_tolerance_run_mm, a.close_tolerance_run_mm});
   }
   build();
