@@ -216,7 +216,7 @@ void FeederProgram::build() {
             const bool more = trays_to_run_ == 0 || counters_.trays + 1 < trays_to_run_;
             if (last_row && more) {
               changing_tray_ = true;
-              tray_left_ = tray_gap_seen_ = next_tray_seen_ = false;
+              tray_change_ = TrayChange::leaving;
               tray_advance_.set(true);
             }
             spread_.move_absolute((recipe_.claws - 1) * (recipe_.cup_pitch_mm - recipe_.tray_pitch_mm),
@@ -405,7 +405,6 @@ void FeederProgram::monitor() {
 
 void FeederProgram::update(Duration now, Duration period) {
   now_ = now;
-  period_ = period;
   homing_.set_now(now);
 
   const bool start = start_edge_(start_button_.get()) || start_request_;
@@ -464,13 +463,13 @@ void FeederProgram::update(Duration now, Duration period) {
   if (changing_tray_) {
     // The changer runs beside the sequence: the old tray leaves the stop, the gap between
     // trays passes the present sensor, the next tray covers it and runs on to the stop.
-    if (!tray_indexed_.get()) tray_left_ = true;
-    if (tray_left_ && !tray_present_.get()) tray_gap_seen_ = true;
-    if (tray_gap_seen_ && tray_present_.get() && !next_tray_seen_) {
-      next_tray_seen_ = true;
+    if (tray_change_ == TrayChange::leaving && !tray_indexed_.get()) tray_change_ = TrayChange::left;
+    if (tray_change_ == TrayChange::left && !tray_present_.get()) tray_change_ = TrayChange::gap;
+    if (tray_change_ == TrayChange::gap && tray_present_.get()) {
+      tray_change_ = TrayChange::next;
       next_tray_at_ = now;
     }
-    const bool indexed = next_tray_seen_ && tray_indexed_.get() && tray_present_.get();
+    const bool indexed = tray_change_ == TrayChange::next && tray_indexed_.get() && tray_present_.get();
     const Duration travel = now - next_tray_at_;
     if (indexed && travel < hal::from_seconds(recipe_.tray_index_min_s)) {
       char text[200];

@@ -131,11 +131,11 @@ class FeederProgram : public firmware::Program {
   };
   std::vector<CamWatch> cams_;
   void watch_cam(CamWatch& c);
-  // The tray change, as the sensors see it: the old tray leaves the stop (indexed opens),
-  // the gap between trays passes the present sensor, the next tray covers it, then reaches
-  // the stop no sooner than its travel allows.
-  bool tray_gap_seen_ = false;
-  bool next_tray_seen_ = false;
+  // The tray change, as far as the sensors have shown it: the old tray leaves the stop
+  // (indexed opens), the gap between trays passes the present sensor, the next tray covers
+  // it (at next_tray_at_), then reaches the stop no sooner than its travel allows.
+  enum class TrayChange { leaving, left, gap, next };
+  TrayChange tray_change_ = TrayChange::leaving;
   Duration next_tray_at_{};
 
   AxisMotion h_motion_, v_motion_, s_motion_;
@@ -145,8 +145,6 @@ class FeederProgram : public firmware::Program {
   bool start_request_ = false, stop_request_ = false, reset_request_ = false;
   bool running_ = false, stopping_ = false, finished_ = false, in_fault_ = false;
   bool changing_tray_ = false;  // the tray changer runs (beside the sequence)
-  bool tray_left_ = false;      // during a change: the old tray has left the stop
-  Duration period_{};
   int row_ = 0;
   int idle_step_ = 0, ready_step_ = 0, wait_step_ = 0;
   Duration slot_{};  // when the present row was due to start
