@@ -38,6 +38,7 @@ find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(SQLite3 REQUIRED)
 
 # Layers: sequences -> firmware -> hal <- plant, all above common. Each is one library; the
 # link graph is the layering: firmware does not link plant, plant does not link firmware or hal.

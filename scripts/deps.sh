@@ -3,7 +3,7 @@
 # apt-get itself; otherwise it prints the one line to run and fails.
 set -euo pipefail
 PKGS=(build-essential cmake ninja-build libboost-dev libeigen3-dev libspdlog-dev
-      nlohmann-json3-dev catch2 libcli11-dev libmodbus-dev libedit-dev pkg-config
+      nlohmann-json3-dev catch2 libcli11-dev libmodbus-dev libedit-dev libsqlite3-dev pkg-config
       sigrok-cli librsvg2-bin)  # the last two: test dependencies (trace and plot tests)
 # Independent Modbus peers and the timer-latency reference, used by tests only (--test).
 TEST_PKGS=(mbpoll python3-pymodbus rt-tests)

@@ -50,7 +50,15 @@ std::unique_ptr<RemoteWorld> connect_plant_server(const WorldChoice& world, cons
   if (s.plug != world.plug)
     throw ConfigError("--plug " + world.plug + ": the plant-server at " + backend.endpoint + " decides picks with '" +
                       s.plug + "' (start it with --plug " + world.plug + ", or pass --plug " + s.plug + ")");
-  remote->reset(world.tray_cells, world.trays, world.seed);
+  if (backend.keep_plant_world) {
+    if (s.seed != world.seed || s.trays != world.trays || s.tray_cells != world.tray_cells)
+      throw ConfigError("--hal modbus: the plant-server at " + backend.endpoint + " serves " + std::to_string(s.trays) +
+                        " tray(s) of " + std::to_string(s.tray_cells) + " cells, seed " + std::to_string(s.seed) +
+                        ": not the world this warm start left (" + std::to_string(world.trays) + " of " +
+                        std::to_string(world.tray_cells) + ", seed " + std::to_string(world.seed) + ")");
+  } else {
+    remote->reset(world.tray_cells, world.trays, world.seed);
+  }
   return remote;
 }
 
@@ -172,6 +180,16 @@ std::optional<PlantReport> Rig::plant_report() {
 
 firmware::CyclicTask Rig::make_task(firmware::Program& program) {
   return firmware::CyclicTask(config_.task, *clock_, *io_, program, alarms_, *meter_);
+}
+
+void Rig::restart_controller() {
+  if (!sim_) throw std::logic_error("restart_controller: only the sim backend's machine outlives its controller here");
+  sim_->deactivate();
+  if (auto s = sim_->activate(); !s.ok()) throw ConfigError("sim backend: " + s.message);
+  io_.reset();
+  image_ = std::make_unique<firmware::ProcessImage>(config_.symbols);
+  io_ = std::make_unique<firmware::IoBinding>(*backend_, *image_, feeder_axes());
+  alarms_ = firmware::AlarmList{};
 }
 
 std::vector<std::string> feeder_axes() { return {"horizontal", "vertical", "spread"}; }

@@ -89,7 +89,57 @@ FeederProgram::FeederProgram(Recipe recipe, firmware::ProcessImage& image, firmw
     cams_.push_back({&io.axis(a.axis), image.bit(a.home_switch), a.home_switch, initial + "_LOST_STEPS", a.direction,
                      a.reference_mm, a.release_mm, a.release_tolerance_run_mm, a.close_tolerance_run_mm});
   }
+  retain_.declare("recipe", recipe_source_);
+  retain_.declare("tray", counters_.trays);
+  retain_.declare("row", row_);
+  retain_.declare("row_in_flight", row_in_flight_);
+  retain_.declare("rows_done", counters_.rows);
+  retain_.declare("rows_interrupted", counters_.interrupted_rows);
+  retain_.declare("late_cycles", counters_.late_cycles);
+  retain_.declare("tray_changes", counters_.tray_changes);
+  retain_.declare("changing_tray", changing_tray_);
+  retain_.declare("tray_change_phase", tray_change_);
   build();
+}
+
+void FeederProgram::warm_restart(const std::string& image) {
+  retain_.restore(image);
+  if (tray_change_ < TrayChange::leaving || tray_change_ > TrayChange::next)
+    throw firmware::RetainError("retained tray_change_phase: " + std::to_string(tray_change_) + " is not a phase");
+  if (row_ < 0 || row_ >= recipe_.rows || counters_.trays < 0)
+    throw firmware::RetainError("retained tray " + std::to_string(counters_.trays) + " row " + std::to_string(row_) +
+                                ": not a row of this recipe (" + std::to_string(recipe_.rows) + " rows)");
+  finished_ = trays_to_run_ > 0 && counters_.trays >= trays_to_run_;
+  recovering_ = row_in_flight_;
+  resumed_change_ = changing_tray_;
+}
+
+void FeederProgram::advance_row() {
+  row_in_flight_ = false;
+  ++row_;
+  if (row_ >= recipe_.rows) {
+    ++counters_.trays;
+    row_ = 0;
+    if (trays_to_run_ > 0 && counters_.trays >= trays_to_run_) finished_ = true;
+  }
+}
+
+void FeederProgram::start_tray_change() {
+  changing_tray_ = true;
+  tray_change_ = TrayChange::leaving;
+  tray_advance_.set(true);
+}
+
+void FeederProgram::give_up_row_in_flight() {
+  // The needles are retracted and the arm is up (homed): what the row still held has gone
+  // where the plant put it. A last row whose tray change had not begun starts it now.
+  recovering_ = false;
+  ++counters_.interrupted_rows;
+  const bool last_row = row_ + 1 >= recipe_.rows;
+  const bool more = trays_to_run_ == 0 || counters_.trays + 1 < trays_to_run_;
+  if (last_row && more && !changing_tray_ && counters_.tray_changes == counters_.trays) start_tray_change();
+  row_events_.push_back({RowEvent::Kind::interrupted, counters_.trays, row_, now_});
+  advance_row();
 }
 
 void FeederProgram::set_mode(Mode m) {
@@ -163,6 +213,7 @@ void FeederProgram::build() {
               slot_ = std::max(due, now_);
               if (late > 2ms) ++counters_.late_cycles;
             }
+            row_in_flight_ = true;
             current_ = CycleRecord{counters_.trays, row_, now_, {}, late, std::move(between_rows_)};
             between_rows_.clear();
             horizontal_.move_absolute(recipe_.first_row_x_mm + row_ * recipe_.row_pitch_mm,
@@ -214,11 +265,7 @@ void FeederProgram::build() {
             // The arm has left the tray with its last row: change trays while it drops.
             const bool last_row = row_ + 1 >= recipe_.rows;
             const bool more = trays_to_run_ == 0 || counters_.trays + 1 < trays_to_run_;
-            if (last_row && more) {
-              changing_tray_ = true;
-              tray_change_ = TrayChange::leaving;
-              tray_advance_.set(true);
-            }
+            if (last_row && more) start_tray_change();
             spread_.move_absolute((recipe_.claws - 1) * (recipe_.cup_pitch_mm - recipe_.tray_pitch_mm),
                                   s_motion_.speed_mm_s, s_motion_.accel_mm_s2);
           },
@@ -261,16 +308,11 @@ void FeederProgram::build() {
       move_sv, "V_MOVE_TIMEOUT", "arm did not rise after the drop");
   const int row_done = chain_.add_step("ROW_DONE", act([this] {
                                          ++counters_.rows;
-                                         ++row_;
                                          if (mode_ == Mode::single_cycle) stopping_ = true;
                                          current_.end = now_;
                                          cycles_.push_back(current_);
-                                         if (row_ >= recipe_.rows) {
-                                           ++counters_.trays;
-                                           row_ = 0;
-                                           if (trays_to_run_ > 0 && counters_.trays >= trays_to_run_)
-                                             finished_ = true;
-                                         }
+                                         row_events_.push_back({RowEvent::Kind::done, counters_.trays, row_, now_});
+                                         advance_row();
                                        }));
   wait_step_ = chain_.add_step("WAIT_CYCLE");
 
@@ -279,6 +321,7 @@ void FeederProgram::build() {
   chain_.add_transition(homing.last, ready_step_, {{"homed", [this] { return homing_.homed(); }}});
   chain_.add_transition(ready_step_, check,
                         {{"running", [this] { return running_ && !finished_; }},
+                         {"row in flight given up", [this] { return !recovering_; }},
                          {"I_SPREAD_GATHERED", [this] { return gathered_.get(); }},
                          {"I_V_HOME", [this] { return v_home_.get(); }}});
   chain_.add_transition(check, to_row,
@@ -460,18 +503,23 @@ void FeederProgram::update(Duration now, Duration period) {
     running_ = false;
     stopping_ = false;
   }
-  if (changing_tray_) {
+  if (changing_tray_ && (running_ || !resumed_change_)) {
     // The changer runs beside the sequence: the old tray leaves the stop, the gap between
     // trays passes the present sensor, the next tray covers it and runs on to the stop.
+    // (After a warm restart the output is set again: outputs are not retained.)
+    tray_advance_.set(true);
     if (tray_change_ == TrayChange::leaving && !tray_indexed_.get()) tray_change_ = TrayChange::left;
     if (tray_change_ == TrayChange::left && !tray_present_.get()) tray_change_ = TrayChange::gap;
     if (tray_change_ == TrayChange::gap && tray_present_.get()) {
       tray_change_ = TrayChange::next;
       next_tray_at_ = now;
     }
-    const bool indexed = tray_change_ == TrayChange::next && tray_indexed_.get() && tray_present_.get();
+    // Taken up after a restart: once the old tray has left the stop, its switch closing can
+    // only be the next tray arriving (the gap may have passed while the power was off).
+    const bool indexed = (tray_change_ == TrayChange::next || (resumed_change_ && tray_change_ != TrayChange::leaving)) &&
+                         tray_indexed_.get() && tray_present_.get();
     const Duration travel = now - next_tray_at_;
-    if (indexed && travel < hal::from_seconds(recipe_.tray_index_min_s)) {
+    if (indexed && !resumed_change_ && travel < hal::from_seconds(recipe_.tray_index_min_s)) {
       char text[200];
       std::snprintf(text, sizeof text,
                     "I_TRAY_INDEXED closed %.3f s after I_TRAY_PRESENT saw the next tray, sooner than its "
@@ -480,12 +528,13 @@ void FeederProgram::update(Duration now, Duration period) {
       raise("TRAY_INDEX_EARLY", text);
     } else if (indexed) {
       tray_advance_.set(false);
-      changing_tray_ = false;
+      changing_tray_ = resumed_change_ = false;
       ++counters_.tray_changes;
       log_info("tray changed at " + std::to_string(hal::to_seconds(now)) + " s");
     }
   }
   chain_.update(now, period, alarms_);
+  if (recovering_ && chain_.is_active(ready_step_)) give_up_row_in_flight();
   // After the chain, as its supervisions: what they raise stops the machine next scan.
   monitor();
   if (chain_.is_active(ready_step_) && finished_) running_ = false;

@@ -88,6 +88,9 @@ struct BackendChoice {
   /// is rebuilt for this run (seed, trays, tray type) through its back door (remote_world.hpp),
   /// and plant_report() reads what it did. Its plug model must be the run's.
   bool plant_server = false;
+  /// plant_server: connect to the server's world as it is (a warm restart of a production
+  /// run), checking that it is the run's, instead of rebuilding it.
+  bool keep_plant_world = false;
 };
 
 class Rig {
@@ -127,6 +130,11 @@ class Rig {
   }
   /// A task for `program` on this rig's clock, binding and alarms, at the configured period.
   firmware::CyclicTask make_task(firmware::Program& program);
+  /// The controller loses power and starts again on the same machine (sim backend): the
+  /// outputs go to their safe values and the pulse trains stop (the backend's deactivate),
+  /// and the process image, the binding and the alarm list start afresh. The world and the
+  /// clock go on. Programs and tasks of the old controller must be gone.
+  void restart_controller();
 
  private:
   ConfigFolder config_;

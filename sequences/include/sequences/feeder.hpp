@@ -22,6 +22,7 @@
 #include "firmware/iec.hpp"
 #include "firmware/io_binding.hpp"
 #include "firmware/process_image.hpp"
+#include "firmware/retain.hpp"
 #include "firmware/step_chain.hpp"
 #include "firmware/task.hpp"
 #include "sequences/homing.hpp"
@@ -34,10 +35,20 @@ const char* to_string(Mode m);
 
 /// Production counters, as the PLC keeps them (it cannot see a seedling: the plant scores).
 struct FeederCounters {
-  int rows = 0;         ///< rows picked and dropped
+  int rows = 0;         ///< rows picked and dropped (the cycle counter)
   int trays = 0;        ///< trays finished
   int late_cycles = 0;  ///< rows that started after their cycle timer had run out
   int tray_changes = 0;
+  int interrupted_rows = 0;  ///< rows in flight at a restart, given up (see warm_restart)
+};
+
+/// A row's end as the production log records it: dropped, or given up after a restart.
+struct RowEvent {
+  enum class Kind { done, interrupted };
+  Kind kind = Kind::done;
+  int tray = 0;  ///< trays finished before this one (0 for the first tray of the run)
+  int row = 0;
+  Duration at{};
 };
 
 /// One row's timing. Step times in seconds, keyed by step name.
@@ -79,6 +90,22 @@ class FeederProgram : public firmware::Program {
   const FeederCounters& counters() const { return counters_; }
   const std::vector<CycleRecord>& cycles() const { return cycles_; }
   const Recipe& recipe() const { return recipe_; }
+  /// Every row's end, in order, since this program started (not retained: the log keeps them).
+  const std::vector<RowEvent>& row_events() const { return row_events_; }
+
+  /// The program's VAR RETAIN: the recipe in force (its JSON text, set_recipe_source), the
+  /// tray and row in progress, whether a row is in flight, the counters, the tray change and
+  /// its phase. The composition commits the image when changed() (rig/production.hpp).
+  firmware::RetainArea& retained() { return retain_; }
+  /// The recipe's JSON text, kept in the retained area (a warm restart runs it, whatever the
+  /// recipe file now says).
+  void set_recipe_source(std::string json) { recipe_source_ = std::move(json); }
+  /// Warm restart from a retained image (RetainArea::restore; throws firmware::RetainError).
+  /// Started, the program homes first. A row in flight at the power loss is not picked again:
+  /// once homed (the needles retracted, the arm raised) it is recorded as interrupted
+  /// (RowEvent) and the program goes on with the next row. An interrupted tray change is
+  /// taken up from its retained phase; its travel check is skipped (the time it began is gone).
+  void warm_restart(const std::string& image);
   firmware::StepChain& chain() { return chain_; }
   const firmware::StepChain& chain() const { return chain_; }
   int current_row() const { return row_; }
@@ -88,6 +115,10 @@ class FeederProgram : public firmware::Program {
   void monitor();
   void record_step_time(Duration now);
   void raise(const std::string& name, const std::string& text);
+  /// The row ended (done or given up): the next row, or the next tray.
+  void advance_row();
+  void start_tray_change();
+  void give_up_row_in_flight();
   /// Sensor disagreement: raise `alarm` when `axis` is done but its switch disagrees.
   void supervise(firmware::TON& timer, hal::PulseAxis& axis, bool switch_disagrees, const char* alarm,
                  const char* text);
@@ -134,9 +165,13 @@ class FeederProgram : public firmware::Program {
   // The tray change, as far as the sensors have shown it: the old tray leaves the stop
   // (indexed opens), the gap between trays passes the present sensor, the next tray covers
   // it (at next_tray_at_), then reaches the stop no sooner than its travel allows.
-  enum class TrayChange { leaving, left, gap, next };
-  TrayChange tray_change_ = TrayChange::leaving;
+  // (an int, to be retained)
+  struct TrayChange {
+    static constexpr int leaving = 0, left = 1, gap = 2, next = 3;
+  };
+  int tray_change_ = TrayChange::leaving;
   Duration next_tray_at_{};
+  bool resumed_change_ = false;  // taken up after a warm restart: no travel check
 
   AxisMotion h_motion_, v_motion_, s_motion_;
   Mode mode_ = Mode::automatic;
@@ -150,6 +185,11 @@ class FeederProgram : public firmware::Program {
   Duration slot_{};  // when the present row was due to start
   bool have_slot_ = false;
   FeederCounters counters_;
+  bool row_in_flight_ = false;  // between TO_ROW and ROW_DONE (retained)
+  bool recovering_ = false;     // warm restart with a row in flight: give it up once homed
+  std::string recipe_source_;
+  firmware::RetainArea retain_;
+  std::vector<RowEvent> row_events_;
   std::vector<CycleRecord> cycles_;
   CycleRecord current_;
   std::map<std::string, double> between_rows_;  // WAIT_CYCLE / CHECK_TRAY time before the next row

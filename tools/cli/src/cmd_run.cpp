@@ -16,6 +16,7 @@
 #include "plant/machine.hpp"
 #include "tools/plant_server/plant_server.hpp"
 #include "realtime_meter.hpp"
+#include "rig/production.hpp"
 #include "tools/reports/scoring.hpp"
 #include "sequences/feeder.hpp"
 #include "sequences/homing.hpp"
@@ -38,6 +39,10 @@ struct RunOptions {
   bool keep_running = false;
   int spin_us = 0;
   int rt_priority = 0;
+  std::string retain;  ///< production log and retained data (feeder)
+  bool cold = false;
+  std::string crash_at;
+  std::string recipe_file;
 };
 
 // The rig, paced to wall time with --realtime; members refer to earlier ones.
@@ -200,6 +205,110 @@ int run_feeder(const RunOptions& o) {
   return 0;
 }
 
+// --crash-at: the process kills itself (SIGKILL, no cleanup) at one moment, for crash tests.
+//   STEP:SECONDS   SECONDS into the first visit of the feeder's step STEP in this process
+//   TRAY_CHANGE:SECONDS   SECONDS into a tray change running in this process
+//   commit:N       inside the N-th commit of this process, before its COMMIT
+struct CrashPoint {
+  std::string step;
+  double seconds = 0;
+  int commit = 0;
+  hal::Duration change_began{-1};
+
+  static CrashPoint parse(const std::string& spec) {
+    const auto colon = spec.find(':');
+    if (colon == std::string::npos || colon == 0 || colon + 1 == spec.size())
+      throw ConfigError("--crash-at " + spec + ": expected STEP:SECONDS, TRAY_CHANGE:SECONDS or commit:N");
+    CrashPoint c;
+    const std::string head = spec.substr(0, colon), tail = spec.substr(colon + 1);
+    char* end = nullptr;
+    if (head == "commit") {
+      const long n = std::strtol(tail.c_str(), &end, 10);
+      if (*end != '\0' || n < 1 || n > 1000000) throw ConfigError("--crash-at " + spec + ": N must be 1..1000000");
+      c.commit = static_cast<int>(n);
+      return c;
+    }
+    c.step = head;
+    c.seconds = std::strtod(tail.c_str(), &end);
+    if (*end != '\0' || !(c.seconds >= 0.0 && c.seconds <= 1e6))
+      throw ConfigError("--crash-at " + spec + ": SECONDS must be a number in [0, 1e6]");
+    return c;
+  }
+  void check_step(const sequences::FeederProgram& p) const {
+    if (step.empty() || step == "TRAY_CHANGE") return;
+    std::string names;
+    for (const auto& s : p.chain().steps()) {
+      if (s.name == step) return;
+      names += (names.empty() ? "" : ", ") + s.name;
+    }
+    throw ConfigError("--crash-at: '" + step + "' is not a step of the feeder (TRAY_CHANGE, " + names + ")");
+  }
+  void after_scan(hal::Duration now, const sequences::FeederProgram& p) {
+    if (step == "TRAY_CHANGE") {
+      if (!p.changing_tray()) {
+        change_began = hal::Duration{-1};
+        return;
+      }
+      if (change_began < hal::Duration{}) change_began = now;
+      if (now - change_began >= hal::from_seconds(seconds)) die();
+    } else if (!step.empty() && p.chain().active_name() == step && p.chain().elapsed() >= hal::from_seconds(seconds)) {
+      die();
+    }
+  }
+  static void die() {
+    std::fflush(stdout);
+    std::raise(SIGKILL);
+  }
+};
+
+int run_production(const RunOptions& o) {
+  const rig::ConfigFolder config = config_folder(o.common);
+  rig::ProductionOptions p;
+  p.log_path = o.retain;
+  p.cold = o.cold;
+  p.world = o.world;
+  p.backend = o.backend;
+  p.recipe_file = o.recipe_file;
+  p.max_time_s = o.max_time_s;
+  auto crash = std::make_shared<CrashPoint>();
+  if (!o.crash_at.empty()) {
+    *crash = CrashPoint::parse(o.crash_at);
+    p.before_start = [crash](const sequences::FeederProgram& prog) { crash->check_step(prog); };
+    p.after_scan = [crash](hal::Duration now, const sequences::FeederProgram& prog) { crash->after_scan(now, prog); };
+    if (crash->commit > 0)
+      p.inside_commit = [crash](int n) {
+        if (n == crash->commit) CrashPoint::die();
+      };
+  }
+  rig::ProductionResult r;
+  try {
+    r = rig::run_production(config, p);
+  } catch (const rig::ProductionLogError& e) {
+    if (e.kind() == rig::ProductionLogError::Kind::write_failed) throw WriteError(e.what());
+    throw ConfigError(e.what());
+  } catch (const firmware::RetainError& e) {
+    throw ConfigError(o.retain + ": " + e.what() + "; it is left as it is (--cold starts anew)");
+  }
+  std::printf("production run, log %s: %s start %d", o.retain.c_str(), r.warm ? "warm" : "cold", r.segment);
+  if (r.replayed_segments > 0)
+    std::printf(" (the simulated machine replayed through %d controller start(s), %llu scans)", r.replayed_segments,
+                static_cast<unsigned long long>(r.replayed_scans));
+  std::printf("\nfeeder on the %s machine, %d-cell tray x%d, seed %llu: %d rows done, %d interrupted, %d tray(s) done, %s\n",
+              o.backend.hal == "sim" ? "simulated" : o.backend.endpoint.c_str(), o.world.tray_cells, o.world.trays,
+              static_cast<unsigned long long>(o.world.seed), r.rows_done, r.rows_interrupted, r.trays_done,
+              r.finished ? "finished" : "NOT finished");
+  std::printf("simulated time %.3f s, %d commits\n", r.sim_s, r.commits);
+  if (r.alarm) {
+    std::printf("ALARM %s\n", r.alarm->c_str());
+    return 3;
+  }
+  if (!r.finished) {
+    std::fprintf(stderr, "rowfeed: the feeder did not finish within %.1f s\n", o.max_time_s);
+    return 4;
+  }
+  return 0;
+}
+
 }  // namespace
 
 void register_run(CLI::App& app) {
@@ -233,6 +342,14 @@ void register_run(CLI::App& app) {
   cmd->add_flag("--keep-running", o->keep_running,
                 "feeder: after an alarm, scan on in the safe state until --max-time; I_RESET resets the fault "
                 "(HAL included), I_START starts again");
+  cmd->add_option("--retain", o->retain,
+                  "feeder: keep retained data and the production log in this SQLite file; a file that holds a run "
+                  "is continued (warm start)");
+  cmd->add_flag("--cold", o->cold, "with --retain: start anew, clearing the file's retained data and log");
+  cmd->add_option("--recipe", o->recipe_file, "with --retain, cold start: recipe JSON (default: config/recipes/tray<N>.json)");
+  cmd->add_option("--crash-at", o->crash_at,
+                  "with --retain, for crash tests: SIGKILL this process at STEP:SECONDS, TRAY_CHANGE:SECONDS or "
+                  "commit:N");
   cmd->add_option("--max-time", o->max_time_s, "clock seconds before giving up")
       ->check(number_in(0.001, 1e6, "s"))
       ->capture_default_str();
@@ -245,6 +362,19 @@ void register_run(CLI::App& app) {
     }
     if (o->keep_running && o->program != "feeder")
       throw ConfigError("--keep-running: only with --program feeder");
+    if (o->retain.empty()) {
+      for (const auto& [given, name] : {std::pair{o->cold, "--cold"}, std::pair{!o->crash_at.empty(), "--crash-at"},
+                                        std::pair{!o->recipe_file.empty(), "--recipe"}})
+        if (given) throw ConfigError(std::string(name) + ": only with --retain FILE");
+    } else {
+      if (o->program != "feeder") throw ConfigError("--retain: only with --program feeder");
+      for (const auto& [given, name] : {std::pair{o->keep_running, "--keep-running"}, std::pair{o->realtime, "--realtime"},
+                                        std::pair{o->cycles > 0, "--cycles"}, std::pair{!o->score_out.empty(), "--score-out"}})
+        if (given) throw ConfigError(std::string("--retain: not with ") + name);
+      const int rc = run_production(*o);
+      if (rc != 0) throw CLI::RuntimeError(rc);
+      return;
+    }
     const int rc = o->program == "feeder" ? run_feeder(*o) : run_homing(*o);
     if (rc != 0) throw CLI::RuntimeError(rc);
   });
