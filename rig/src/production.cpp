@@ -213,7 +213,7 @@ ProductionResult run_production(const ConfigFolder& config, const ProductionOpti
                                last->plant_digest + "): another build of rowfeed; it is left as it is");
   }
   if (res.warm) {
-    if (rig.sim()) rig.restart_controller();  // the power loss: outputs off, pulse trains stopped
+    if (rig.sim()) rig.restart_controller();
     scan = last->scan;
   }
 

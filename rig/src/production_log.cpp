@@ -105,15 +105,17 @@ sqlite3* open_db(const std::string& path, int flags) {
 // The meta table of an existing file; throws when it is not a RowFeed production log or is
 // corrupt (read only: nothing is written before this passes).
 std::map<std::string, std::string> read_meta(sqlite3* db, const std::string& path) {
-  {
+  std::string corrupt;
+  try {
     Stmt check(db, "PRAGMA quick_check", path);
-    try {
-      while (check.step(path))
-        if (check.text(0) != "ok") throw ProductionLogError(path + ": the database is corrupt: " + check.text(0));
-    } catch (const ProductionLogError& e) {
-      throw ProductionLogError(std::string(e.what()) + " (not a RowFeed production log, or corrupt)");
-    }
+    while (check.step(path))
+      if (check.text(0) != "ok" && corrupt.empty()) corrupt = check.text(0);
+  } catch (const ProductionLogError&) {
+    throw ProductionLogError(path + ": cannot be read as a RowFeed production log (" + sqlite3_errmsg(db) +
+                             "): corrupt, or another kind of file; it is left as it is");
   }
+  if (!corrupt.empty())
+    throw ProductionLogError(path + ": the database is corrupt (" + corrupt + "); it is left as it is");
   std::map<std::string, std::string> meta;
   try {
     Stmt q(db, "SELECT key, value FROM meta", path);
@@ -282,6 +284,9 @@ void ProductionLog::commit(const std::vector<SeedlingRecord>& seedlings, const s
     sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
     throw ProductionLogError(std::string(e.what()) + " (the commit was rolled back)",
                              ProductionLogError::Kind::write_failed);
+  } catch (...) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
   }
 }
 

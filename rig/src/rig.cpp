@@ -184,8 +184,6 @@ firmware::CyclicTask Rig::make_task(firmware::Program& program) {
 
 void Rig::restart_controller() {
   if (!sim_) throw std::logic_error("restart_controller: only the sim backend's machine outlives its controller here");
-  sim_->deactivate();
-  if (auto s = sim_->activate(); !s.ok()) throw ConfigError("sim backend: " + s.message);
   io_.reset();
   image_ = std::make_unique<firmware::ProcessImage>(config_.symbols);
   io_ = std::make_unique<firmware::IoBinding>(*backend_, *image_, feeder_axes());

@@ -317,7 +317,14 @@ void FeederProgram::build() {
   wait_step_ = chain_.add_step("WAIT_CYCLE");
 
   // IDLE -> homing -> READY
-  chain_.add_transition(idle_step_, homing.first, {{"start", [this] { return running_; }}});
+  // A move a previous program began (a restart) runs to its end before homing commands
+  // another: reversing an arm in full descent at the homing's acceleration would carry it
+  // far past its target.
+  chain_.add_transition(idle_step_, homing.first,
+                        {{"start", [this] { return running_; }},
+                         {"axes at rest", [this] {
+                            return !horizontal_.status().busy && !vertical_.status().busy && !spread_.status().busy;
+                          }}});
   chain_.add_transition(homing.last, ready_step_, {{"homed", [this] { return homing_.homed(); }}});
   chain_.add_transition(ready_step_, check,
                         {{"running", [this] { return running_ && !finished_; }},
@@ -423,7 +430,17 @@ void FeederProgram::watch_cam(CamWatch& c) {
 
 void FeederProgram::monitor() {
   for (CamWatch& c : cams_) watch_cam(c);
-  // Overtravel limits are never reached in operation: one closing stops the machine.
+  // Overtravel limits are never reached in operation: one closing stops the machine. One
+  // found closed at the first scan (an axis that coasted onto it when the power went) is
+  // not an edge: homing drives both axes away from their limits.
+  if (!overtravel_primed_) {
+    overtravel_primed_ = true;
+    h_end_edge_(h_end_.get());
+    v_low_edge_(v_low_.get());
+    if (h_end_.get() || v_low_.get())
+      log_warn(std::string("at start an overtravel limit is closed:") + (h_end_.get() ? " I_H_END" : "") +
+               (v_low_.get() ? " I_V_LOW" : "") + "; homing moves off it");
+  }
   if (h_end_edge_(h_end_.get())) raise("H_OVERTRAVEL", "horizontal far-end overtravel limit I_H_END closed");
   if (v_low_edge_(v_low_.get())) raise("V_OVERTRAVEL", "vertical lower overtravel limit I_V_LOW closed");
   const double rod = rod_mm_.get();
@@ -533,6 +550,9 @@ void FeederProgram::update(Duration now, Duration period) {
       log_info("tray changed at " + std::to_string(hal::to_seconds(now)) + " s");
     }
   }
+  // Started, the drives hold the axes while a move a previous program began runs out (an
+  // unpowered vertical axis falls).
+  if (running_ && chain_.is_active(idle_step_)) drives_enable_.set(true);
   chain_.update(now, period, alarms_);
   if (recovering_ && chain_.is_active(ready_step_)) give_up_row_in_flight();
   // After the chain, as its supervisions: what they raise stops the machine next scan.

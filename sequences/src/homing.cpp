@@ -111,8 +111,15 @@ HomingSteps::Built HomingSteps::build(StepChain& chain) {
     const double limit_mm = a.release_mm + a.release_tolerance_mm;
     const int cam = chain.add_step(
         up + "_CAM",
-        act([&axis, a, limit_mm] { axis.move_absolute(-a.direction * (limit_mm + 1.0), a.slow_mm_s, a.accel_mm_s2); },
+        act(
+            [this, &axis, a, limit_mm] {
+              cam_issued_ = now_;
+              axis.move_absolute(-a.direction * (limit_mm + 1.0), a.slow_mm_s, a.accel_mm_s2);
+            },
             [this, &axis, sw, a, limit_mm, up] {
+              // The status is fresh from the scan after the command (and the set_position
+              // before it): until then it may still count from the old zero.
+              if (now_ <= cam_issued_) return;
               const double away_mm = -a.direction * axis.status().commanded_position_mm;
               if (!sw.get() || away_mm <= limit_mm) return;
               char msg[200];

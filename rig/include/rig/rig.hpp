@@ -130,10 +130,11 @@ class Rig {
   }
   /// A task for `program` on this rig's clock, binding and alarms, at the configured period.
   firmware::CyclicTask make_task(firmware::Program& program);
-  /// The controller loses power and starts again on the same machine (sim backend): the
-  /// outputs go to their safe values and the pulse trains stop (the backend's deactivate),
-  /// and the process image, the binding and the alarm list start afresh. The world and the
-  /// clock go on. Programs and tasks of the old controller must be gone.
+  /// The controller's program restarts on the same machine (sim backend): the process
+  /// image, the binding and the alarm list start afresh; the I/O keeps its last outputs and
+  /// a move in progress ends where it was going until the new program writes (as the
+  /// plant-server's machine does when its client is killed). The world and the clock go on.
+  /// Programs and tasks of the old controller must be gone.
   void restart_controller();
 
  private:

@@ -91,6 +91,7 @@ class HomingSteps {
   firmware::AlarmList& alarms_;
   std::vector<HomingRecord> records_;
   Duration now_{};
+  Duration cam_issued_{};  // when the axis homing now was sent off its switch (its status is fresh after)
   bool homed_ = false;
 };
 

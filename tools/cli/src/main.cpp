@@ -86,6 +86,7 @@ int main(int argc, char** argv) {
   rowfeed::tools::register_dem_commands(app);
   rowfeed::tools::register_bench(app);
   rowfeed::tools::register_plant_server(app);
+  rowfeed::tools::register_log(app);
   refuse_empty_values(app);
   if (unknown_subcommand(app, argc, argv)) return kBadInput;
   try {
