@@ -6,7 +6,8 @@ PKGS=(build-essential cmake ninja-build libboost-dev libeigen3-dev libspdlog-dev
       nlohmann-json3-dev catch2 libcli11-dev libmodbus-dev libedit-dev pkg-config
       sigrok-cli librsvg2-bin)  # the last two: test dependencies (trace and plot tests)
 # Independent Modbus peers and the timer-latency reference, used by tests only (--test).
-TEST_PKGS=(mbpoll python3-pymodbus rt-tests)
+TEST_PKGS=(mbpoll python3-pymodbus rt-tests
+           slurmctld slurmd slurm-client munge parallel)  # the last five: the sweep's Slurm and GNU parallel tests
 # The sanitizer and fuzzing stage (scripts/sanitize.sh, --sanitize): clang 14 with its
 # sanitizer and libFuzzer runtimes, and llvm-symbolizer for readable stack traces.
 SANITIZE_PKGS=(clang libclang-rt-14-dev llvm)

@@ -20,3 +20,13 @@ foreach(mode pty pipe)
   # once in four clean-clone runs beside the rest of the suite (Ctrl-D not taken in 20 s).
   set_tests_properties(tools:step_interrupt:${mode} PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 endforeach()
+
+# Issue #19: a sharded sweep on real engines, merged byte for byte equal to the unsharded run:
+# a one-node Slurm started by the script (job array + dependent merge) and GNU parallel. They
+# skip (77) only when the engine's packages are not installed (scripts/deps.sh --test).
+foreach(engine slurm parallel)
+  add_test(NAME tools:sweep_cluster:${engine}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_cluster.sh $<TARGET_FILE:rowfeed> ${engine})
+  set_tests_properties(tools:sweep_cluster:${engine} PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
+                       LABELS "sweep;cluster" RUN_SERIAL TRUE)
+endforeach()

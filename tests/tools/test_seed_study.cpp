@@ -4,6 +4,7 @@
 // rates plot of such a study draws the intervals as error bars; outputs are written whole.
 #include <catch2/catch.hpp>
 
+#include "support/cli.hpp"
 #include "support/options.hpp"
 
 #include <cstdlib>
@@ -23,6 +24,9 @@
 using namespace rowfeed::tools;
 using Catch::Matchers::WithinAbs;
 using rowfeed::test::common;
+using rowfeed::test::run_rowfeed;
+using rowfeed::test::slurp;
+using rowfeed::test::temp_dir;
 
 namespace {
 
@@ -40,33 +44,10 @@ SeedRun run_at(double rate, std::uint64_t seed, int seedlings, int s1, int s2, i
   return r;
 }
 
-std::filesystem::path temp_dir(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() / ("rowfeed_" + name + "_" + std::to_string(getpid()));
-  std::filesystem::create_directories(d);
-  return d;
-}
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 std::size_t count(const std::string& s, const std::string& what) {
   std::size_t n = 0;
   for (std::size_t p = s.find(what); p != std::string::npos; p = s.find(what, p + 1)) ++n;
   return n;
-}
-
-/// The exit code of `rowfeed ARGS` (the built program), its output in `out`.
-int run_rowfeed(const std::string& args, std::string* out = nullptr) {
-  const std::string log = (temp_dir("cli") / "out.txt").string();
-  const std::string cmd = ROWFEED_BINARY_DIR "/tools/rowfeed " + args + " --config-dir " ROWFEED_SOURCE_DIR
-                          "/config >'" + log + "' 2>&1";
-  const int st = std::system(cmd.c_str());
-  if (out) *out = slurp(log);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
 // A tray sensor that fails 15 s in: the first tray's rows are picked, then the tray looks gone

@@ -80,6 +80,7 @@ int main(int argc, char** argv) {
   rowfeed::tools::register_run(app);
   rowfeed::tools::register_cycletest(app);
   rowfeed::tools::register_faults(app);
+  rowfeed::tools::register_sweep(app);
   rowfeed::tools::register_step(app);
   rowfeed::tools::register_trace(app);
   rowfeed::tools::register_plot(app);

@@ -12,6 +12,8 @@ void register_trace(CLI::App& app);
 void register_plot(CLI::App& app);
 void register_plant_server(CLI::App& app);
 void register_faults(CLI::App& app);
+/// `sweep` and `merge`.
+void register_sweep(CLI::App& app);
 /// `bench realtime`, registered under the `bench` subcommand.
 void register_bench_realtime(CLI::App& bench);
 

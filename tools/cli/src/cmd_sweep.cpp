@@ -1,0 +1,204 @@
+// `rowfeed sweep` and `rowfeed merge`: parameter studies (tools/reports/sweep.hpp), run whole
+// or as shards into part files, and the parts merged into the report.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "rig/cycle_test.hpp"
+#include "tools/cli/app.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/reports/atomic_file.hpp"
+#include "tools/reports/sweep.hpp"
+
+namespace rowfeed::tools {
+
+namespace {
+
+struct Outputs {
+  std::string json_file, csv_file, svg_dir;
+};
+
+struct SweepOptions {
+  CommonOptions common;
+  std::string design;
+  std::vector<std::string> factors, sets;
+  int seeds = 1, runs = 0, jobs = 1, tray = 72, trays = 2;
+  std::uint64_t seed = 1;
+  double rate = 24.0;
+  std::string plug = "analytic";
+  std::string shard, parts_dir = ".";
+  Outputs out;
+  bool progress = true, list = false;
+};
+
+void add_outputs(CLI::App& cmd, Outputs& o) {
+  cmd.add_option("--json", o.json_file, "write the report as JSON (the design, every run, the tables)");
+  cmd.add_option("--csv", o.csv_file, "write one line per run as CSV");
+  cmd.add_option("--svg-dir", o.svg_dir, "write main-effect-FACTOR.svg for every factor into this folder");
+}
+
+// One bar over the runs with the time left, on a terminal only.
+sweep::Progress progress_bar(bool enabled) {
+  if (!enabled || !isatty(STDERR_FILENO)) return {};
+  const auto start = std::chrono::steady_clock::now();
+  return [start](int done, int total) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const int width = 30, filled = total ? width * done / total : width;
+    char left[32] = "?";
+    if (done > 0) {
+      const int s = static_cast<int>(elapsed / done * (total - done) + 0.5);
+      std::snprintf(left, sizeof left, "%d:%02d", s / 60, s % 60);
+    }
+    const int e = static_cast<int>(elapsed + 0.5);
+    std::fprintf(stderr, "\r[%.*s%*s] %d/%d runs, %d:%02d elapsed, %s left   ", filled,
+                 "##############################", width - filled, "", done, total, e / 60, e % 60, left);
+    if (done >= total) std::fprintf(stderr, "\r%*s\r", 78, "");
+    std::fflush(stderr);
+  };
+}
+
+// Prints the report, writes what was asked, and exits 3 when a run stopped on an alarm.
+void finish(const sweep::Report& report, const Outputs& out) {
+  std::fputs(sweep::format_report(report).c_str(), stdout);
+  std::fflush(stdout);
+  sweep::write_outputs(report, out.json_file, out.csv_file, out.svg_dir);
+  if (report.alarmed > 0) {
+    std::fprintf(stderr, "rowfeed: %d of %zu runs stopped on an alarm; the sweep has no analysis\n", report.alarmed,
+                 report.runs.size());
+    throw CLI::RuntimeError(3);
+  }
+}
+
+void list_parameters() {
+  std::printf("%-34s %-8s %-18s %s\n", "parameter", "unit", "range", "meaning");
+  for (const auto& p : sweep::parameters()) {
+    std::string range;
+    if (!p.allowed.empty())
+      for (double v : p.allowed) range += (range.empty() ? "" : ",") + std::to_string(static_cast<int>(v));
+    else {
+      char b[64];
+      std::snprintf(b, sizeof b, "[%g, %g]", p.min, p.max);
+      range = b;
+    }
+    std::printf("%-34s %-8s %-18s %s\n", p.name.c_str(), p.unit.c_str(), range.c_str(), p.about.c_str());
+  }
+}
+
+void run_sweep(const SweepOptions& o) {
+  if (o.list) return list_parameters();
+  sweep::DesignRequest req;
+  for (const auto& f : o.factors) req.factors.push_back(sweep::parse_factor(f));
+  for (const auto& s : o.sets) req.fixed.push_back(sweep::parse_setting(s));
+  bool uniform = false;
+  for (const auto& f : req.factors) uniform = uniform || f.uniform;
+  req.kind = !o.design.empty()      ? sweep::parse_kind(o.design)
+             : req.factors.empty()  ? sweep::Kind::l9
+             : uniform              ? sweep::Kind::montecarlo
+                                    : sweep::Kind::factorial;
+  if (o.runs > 0 && req.kind != sweep::Kind::montecarlo)
+    throw ConfigError("--runs: only for --design montecarlo (the other designs have their points)");
+  req.seeds = o.seeds;
+  req.base_seed = o.seed;
+  req.tray_cells = o.tray;
+  req.trays = o.trays;
+  req.rate_per_min = o.rate;
+  req.plug = o.plug;
+  req.mc_runs = o.runs;
+  const rig::ConfigFolder config = config_folder(o.common);
+  req.config_digest = sweep::config_digest(config.dir);
+  const sweep::Design design = sweep::make_design(req);
+  sweep::check_design(config, design);  // every point's recipe and settings, before any run
+
+  if (!o.shard.empty()) {
+    if (!o.out.json_file.empty() || !o.out.csv_file.empty() || !o.out.svg_dir.empty())
+      throw ConfigError("--shard: a shard writes a part file; `rowfeed merge` the parts for --json, --csv, --svg-dir");
+    const auto [shard, shards] = sweep::parse_shard(o.shard);
+    const std::string path = (std::filesystem::path(o.parts_dir) / sweep::part_name(design, shard, shards)).string();
+    const auto [first, last] = sweep::shard_runs(design, shard, shards);
+    std::string why;
+    if (std::filesystem::exists(path)) {
+      if (sweep::read_part(path, &why)) {
+        std::printf("shard %d/%d of sweep %s: already complete in %s (runs %d-%d); skipped\n", shard, shards,
+                    design.digest().c_str(), path.c_str(), first + 1, last);
+        return;
+      }
+      std::fprintf(stderr, "rowfeed: %s is not complete (%s); running shard %d/%d again\n", path.c_str(), why.c_str(),
+                   shard, shards);
+    }
+    check_writable(path);
+    const auto runs = sweep::run_range(config, design, first, last, o.jobs, progress_bar(o.progress));
+    write_file_atomic(path, sweep::part_text(design, shard, shards, runs));
+    int alarmed = 0;
+    for (const auto& r : runs) alarmed += r.alarm ? 1 : 0;
+    std::printf("shard %d/%d of sweep %s: runs %d-%d of %d written to %s%s\n", shard, shards, design.digest().c_str(),
+                first + 1, last, design.runs(), path.c_str(),
+                alarmed ? (" (" + std::to_string(alarmed) + " stopped on an alarm)").c_str() : "");
+    return;
+  }
+  sweep::check_outputs(o.out.json_file, o.out.csv_file, o.out.svg_dir);
+  auto runs = sweep::run_range(config, design, 0, design.runs(), o.jobs, progress_bar(o.progress));
+  finish(sweep::make_report(design, std::move(runs)), o.out);
+}
+
+}  // namespace
+
+void register_sweep(CLI::App& app) {
+  auto o = std::make_shared<SweepOptions>();
+  auto* cmd = app.add_subcommand("sweep", "parameter studies: TIAN 2023's L9 orthogonal test, factorial, one-factor and Monte-Carlo sweeps");
+  add_common_options(*cmd, o->common);
+  cmd->add_option("--design", o->design,
+                  "L9 (TIAN 2023 orthogonal test; default without --factor), factorial (default with level lists), "
+                  "single (one factor at a time), montecarlo (default with uniform:LO:HI)");
+  cmd->add_option("--factor", o->factors,
+                  "NAME=V1,V2,... or NAME=uniform:LO:HI (repeatable); names: --list");
+  cmd->add_option("--set", o->sets, "NAME=VALUE for every run (repeatable)");
+  cmd->add_option("--seeds", o->seeds, "replicates of every point: seeds SEED, SEED+1, ...")->check(integer_in(1, 1000));
+  cmd->add_option("--seed", o->seed, "first seed")->check(seed_value())->capture_default_str();
+  cmd->add_option("--runs", o->runs, "montecarlo: points to draw")->check(integer_in(1, 10000));
+  cmd->add_option("--tray", o->tray, "tray type where no factor sets it: 72, 105 or 128")
+      ->check(CLI::IsMember({72, 105, 128}))
+      ->capture_default_str();
+  cmd->add_option("--trays", o->trays, "trays a run (TIAN 2023: 2)")->check(integer_in(1, 100))->capture_default_str();
+  cmd->add_option("--rate", o->rate, "picks per minute where no factor sets it")
+      ->check(number_in(0.5, 120.0, "/min"))
+      ->capture_default_str();
+  cmd->add_option("--plug", o->plug, "plug model: " + rig::plug_models().summary())
+      ->check(CLI::IsMember(rig::plug_models().names()))
+      ->capture_default_str();
+  cmd->add_option("--jobs", o->jobs, "runs at once (threads); results do not depend on it")
+      ->check(integer_in(1, 256))
+      ->capture_default_str();
+  cmd->add_option("--shard", o->shard, "I/N: run the I-th of N parts into a part file (merge them with rowfeed merge)");
+  cmd->add_option("--parts-dir", o->parts_dir, "--shard: folder of the part files")->capture_default_str();
+  add_outputs(*cmd, o->out);
+  cmd->add_flag("!--no-progress", o->progress, "no progress bar");
+  cmd->add_flag("--list", o->list, "list the parameters a factor can name, with units and ranges");
+  cmd->callback([o] {
+    apply_log_level(o->common.log_level);
+    run_sweep(*o);
+  });
+
+  auto parts = std::make_shared<std::vector<std::string>>();
+  auto out = std::make_shared<Outputs>();
+  auto* merge = app.add_subcommand("merge", "combine the part files of a sharded sweep into its report");
+  merge->add_option("parts", *parts, "part files (every shard once)")->required();
+  add_outputs(*merge, *out);
+  merge->callback([parts, out] {
+    std::vector<sweep::Part> read;
+    for (const auto& p : *parts) {
+      std::string why;
+      auto part = sweep::read_part(p, &why);
+      if (!part) throw ConfigError(p + ": not a complete part file: " + why);
+      read.push_back(std::move(*part));
+    }
+    sweep::check_outputs(out->json_file, out->csv_file, out->svg_dir);
+    sweep::Design design;
+    auto runs = sweep::merge_parts(read, *parts, &design);
+    finish(sweep::make_report(design, std::move(runs)), *out);
+  });
+}
+
+}  // namespace rowfeed::tools

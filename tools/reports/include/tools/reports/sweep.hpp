@@ -1,0 +1,234 @@
+#pragma once
+/// \file `rowfeed sweep` and `rowfeed merge`: parameter studies over the cycle test. A design
+/// (TIAN 2023's L9(3^4) orthogonal test, a full factorial, one-factor-at-a-time sweeps as in
+/// TIAN 2023 Fig. 11, or Monte-Carlo draws) names factors from one checked table of
+/// parameters; each run is one rig::run_cycle_test. Runs are numbered, and run k is design
+/// point k / seeds with replicate k % seeds, seed base_seed + replicate (every point sees the
+/// same seeds: common random numbers, so differences between points come from the factors).
+/// A shard is a contiguous block of run numbers; its part file ends with a trailer line
+/// naming the design digest, the shard and a checksum of its runs, so a half-written part is
+/// told from a finished one. The report (JSON) is a function of the design and the runs
+/// only: a merge of the parts is byte for byte the unsharded result.
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rig/cycle_test.hpp"
+#include "rig/rig.hpp"
+#include "sequences/recipe.hpp"
+#include "tools/reports/doe.hpp"
+#include "tools/reports/stats.hpp"
+
+namespace rowfeed::tools::sweep {
+
+/// What one run is built from: a copy of the configuration folder, the cycle test's options,
+/// the rate, and the edits to the recipe (applied in the parameter table's order).
+struct RunSetup {
+  rig::ConfigFolder config;
+  rig::CycleTestOptions test;
+  double rate_per_min = 24.0;
+  std::vector<std::function<void(sequences::Recipe&)>> recipe_edits;
+};
+
+/// A parameter a factor may vary, by name, with its unit and the range its configuration
+/// reader accepts.
+struct Parameter {
+  std::string name;   ///< e.g. "recipe.insertion_depth_mm"
+  std::string unit;   ///< e.g. "mm" ("" for ratios)
+  double min = 0, max = 0;
+  std::vector<double> allowed;  ///< only these values (tray.cells); empty: any in [min, max]
+  std::string about;
+  std::function<void(RunSetup&, double)> apply;
+  /// "" or why `value` is refused (names the parameter, the value and the range).
+  std::string check(double value) const;
+};
+
+/// Every parameter a factor can name, in the order they are applied.
+const std::vector<Parameter>& parameters();
+/// Throws ConfigError naming the unknown name and the nearest known one.
+const Parameter& parameter(const std::string& name);
+
+struct Factor {
+  std::string name;            ///< a parameters() name
+  std::vector<double> levels;  ///< level designs
+  bool uniform = false;        ///< Monte-Carlo: uniform on [lo, hi]
+  double lo = 0, hi = 0;
+};
+/// "NAME=V1,V2,…" or "NAME=uniform:LO:HI"; every value checked against the parameter's
+/// range. Throws ConfigError naming the factor.
+Factor parse_factor(const std::string& text);
+/// "NAME=V" (a fixed setting of every run, --set).
+std::pair<std::string, double> parse_setting(const std::string& text);
+
+enum class Kind { l9, factorial, single, montecarlo };
+const char* to_string(Kind k);
+/// "L9", "factorial", "single", "montecarlo"; throws ConfigError.
+Kind parse_kind(const std::string& text);
+
+struct DesignRequest {
+  Kind kind = Kind::factorial;
+  std::vector<Factor> factors;  ///< L9: empty for TIAN 2023's four factors, or 1-4 of 3 levels
+  /// Applied to every run; in a single-factor design a factor's value while another is swept.
+  std::vector<std::pair<std::string, double>> fixed;
+  int seeds = 1;
+  std::uint64_t base_seed = 1;
+  int tray_cells = 72, trays = 2;
+  double rate_per_min = 24.0;  ///< picks/min (TIAN 2023 does not give its rate; 24 is the recipes')
+  std::string plug = "analytic";
+  int mc_runs = 0;  ///< Monte-Carlo: design points
+  std::string config_digest;  ///< of the configuration folder's files (config_digest())
+};
+
+/// The design points and everything that decides the runs. Built by make_design only.
+struct Design {
+  DesignRequest request;
+  /// Per point, per factor: the level (0-based) or -1 (single: at its base; Monte-Carlo).
+  doe::LevelTable levels;
+  /// Per point, per factor: the value set, or nullopt (the configuration's own value).
+  std::vector<std::vector<std::optional<double>>> values;
+  int points() const { return static_cast<int>(values.size()); }
+  int runs() const { return points() * request.seeds; }
+  std::uint64_t seed_of(int run) const { return request.base_seed + static_cast<std::uint64_t>(run % request.seeds); }
+  /// Everything that decides the runs, as JSON (the part files and the report carry it).
+  nlohmann::json identity() const;
+  /// 16 hex digits: FNV-1a 64 of identity().dump().
+  std::string digest() const;
+};
+
+/// Checks the request (factor count and levels for the kind, duplicate factors, ranges) and
+/// draws the Monte-Carlo points (point p's values from Random::derive(base_seed ^ "MC", p)).
+/// Throws ConfigError with one line naming what is wrong.
+Design make_design(const DesignRequest& r);
+/// The design a part file or report carries. Throws ConfigError.
+Design design_from_identity(const nlohmann::json& identity);
+
+/// FNV-1a 64 over the regular files of a configuration folder (relative names and bytes,
+/// sorted by name), 16 hex digits.
+std::string config_digest(const std::string& dir);
+
+/// The setup of one point (checked: a recipe the parameters break, e.g. a push-rod stroke
+/// over 50 mm, throws ConfigError naming the factors).
+RunSetup setup_for(const rig::ConfigFolder& config, const Design& d, int point);
+/// Checks every point's setup before anything runs.
+void check_design(const rig::ConfigFolder& config, const Design& d);
+
+/// One run's outcome.
+struct RunRecord {
+  int run = 0, point = 0, replicate = 0;
+  std::uint64_t seed = 0;
+  int cells = 0, seedlings = 0, s1 = 0, s2 = 0, s3 = 0, late_cycles = 0;
+  double success_pct = 0;           ///< over seedlings present
+  double achieved_rate_per_min = 0;
+  std::optional<std::string> alarm;  ///< the run stopped on this alarm
+};
+nlohmann::json to_json(const RunRecord& r);
+RunRecord run_from_json(const nlohmann::json& j);
+
+/// (runs done, runs to do)
+using Progress = std::function<void(int done, int total)>;
+/// Runs [first, last) with `jobs` threads; the records are in run order whatever `jobs` is.
+std::vector<RunRecord> run_range(const rig::ConfigFolder& config, const Design& d, int first, int last, int jobs,
+                                 const Progress& progress = {});
+
+/// Shard i of n (1-based): runs [floor((i-1)·R/n), floor(i·R/n)).
+std::pair<int, int> shard_runs(const Design& d, int shard, int shards);
+/// "I/N" with 1 <= I <= N <= 10000; throws ConfigError naming --shard.
+std::pair<int, int> parse_shard(const std::string& text);
+
+/// A part file's text: the JSON (design, shard, runs) and a trailer line
+/// "#rowfeed-sweep-part DIGEST I/N RUNS CHECKSUM".
+std::string part_text(const Design& d, int shard, int shards, const std::vector<RunRecord>& runs);
+struct Part {
+  Design design;
+  int shard = 0, shards = 0;
+  std::vector<RunRecord> runs;
+};
+/// A complete part, or nullopt with `why` (missing, truncated, trailer or checksum wrong).
+std::optional<Part> read_part(const std::string& path, std::string* why);
+/// The part file's name for a shard: sweep-DIGEST-part-I-of-N.json.
+std::string part_name(const Design& d, int shard, int shards);
+
+/// Parts put back together: throws ConfigError (one line) on parts of different designs,
+/// different shard counts, a missing or duplicate shard.
+std::vector<RunRecord> merge_parts(const std::vector<Part>& parts, const std::vector<std::string>& names,
+                                   Design* design);
+
+// ---- the report -------------------------------------------------------------------------
+
+/// One design point over its seeds (completed runs only in the means and counts).
+struct PointSummary {
+  int completed = 0, alarmed = 0;
+  int cells = 0, seedlings = 0, s1 = 0, s2 = 0, s3 = 0;  ///< pooled over completed runs
+  double mean_s_pct = 0;       ///< mean over completed runs of S %
+  stats::Interval s_ci{0, 1};  ///< 95 % Wilson interval of the pooled S, %
+  std::vector<double> s_by_replicate;  ///< per completed replicate, in replicate order
+};
+
+/// A value with its 95 % interval half-width (absent: one seed only, or nothing to vary).
+struct Estimate {
+  double value = 0;
+  std::optional<double> half_width;
+};
+
+/// One level of one factor: the mean S % of its runs with a Student-t interval over them.
+struct LevelEffect {
+  double value = 0;  ///< the level's parameter value (Monte-Carlo: the bin's centre)
+  int runs = 0;
+  doe::MeanCi s_pct;
+};
+
+struct Report {
+  Design design;
+  std::vector<RunRecord> runs;
+  std::vector<PointSummary> points;
+  int alarmed = 0;
+  /// Range analysis and ANOVA (L9, factorial): on every completed run; absent when a run
+  /// stopped on an alarm (the sweep then fails, exit 3) or for single/Monte-Carlo designs.
+  std::optional<std::vector<doe::RangeRow>> ranges;
+  /// K_i and R with 95 % intervals from the per-seed analyses (seeds >= 2).
+  std::vector<std::vector<Estimate>> k_ci;
+  std::vector<Estimate> range_ci;
+  std::optional<doe::Anova> anova;
+  /// Main effect of each factor: per level (single, factorial, L9) or per bin (Monte-Carlo).
+  std::vector<std::vector<LevelEffect>> effects;
+  /// single: each factor's own one-way ANOVA over its sweep (F needs seeds >= 2).
+  std::vector<std::optional<doe::Anova>> single_anova;
+};
+Report make_report(const Design& d, std::vector<RunRecord> runs);
+nlohmann::json to_json(const Report& r);
+/// One row per run: run, point, replicate, seed, factor values, counts, S %, alarm.
+std::string to_csv(const Report& r);
+/// The tables for people (with TIAN 2023's Tables 3-5 beside an L9 of its own factors).
+std::string format_report(const Report& r);
+/// One SVG per factor: its main effect with 95 % intervals; (factor name, SVG text).
+std::vector<std::pair<std::string, std::string>> effect_svgs(const Report& r);
+
+/// TIAN 2023 Table 3: the seedlings fed successfully in its nine L9 runs (two trays a run,
+/// so of 144, 210 or 256 cells) and the success rate η % it prints (successes over cells).
+inline constexpr int kTian2023Table3Fed[9] = {115, 129, 126, 189, 176, 193, 239, 233, 216};
+inline constexpr int kTian2023Table3Cells[9] = {144, 144, 144, 210, 210, 210, 256, 256, 256};
+inline constexpr double kTian2023Table3[9] = {79.86, 89.58, 87.50, 90.00, 83.81, 91.90, 93.36, 91.02, 84.38};
+/// TIAN 2023 Table 4 as printed: K1-K3 and the range R of A (tray), B (moisture), C (height),
+/// D (depth). C's K3 is printed as 263.78 (B's K3 again); Table 3 gives 263.96.
+inline constexpr double kTian2023Table4K[4][3] = {
+    {256.94, 265.71, 268.75}, {263.22, 264.41, 263.78}, {262.78, 264.67, 263.78}, {248.05, 274.85, 268.52}};
+inline constexpr double kTian2023Table4R[4] = {11.81, 1.19, 1.89, 26.80};
+/// TIAN 2023 Table 5 as printed: SS, df 2 each, MS, F (B is the error term: no F; 0 here).
+inline constexpr double kTian2023Table5SS[4] = {25.06, 0.24, 0.61, 130.83};
+inline constexpr double kTian2023Table5MS[4] = {12.52, 0.12, 0.30, 65.41};
+inline constexpr double kTian2023Table5F[4] = {106.40, 0.0, 2.57, 555.56};
+inline constexpr double kTian2023Table5Total = 156.74;
+
+/// Writes what was asked (each whole or not at all; WriteError on failure): the report as
+/// JSON, the runs as CSV, and one SVG per factor into svg_dir (main-effect-FACTOR.svg).
+void write_outputs(const Report& r, const std::string& json_file, const std::string& csv_file,
+                   const std::string& svg_dir);
+/// Refuses (WriteError) outputs that could not be written, before any run.
+void check_outputs(const std::string& json_file, const std::string& csv_file, const std::string& svg_dir);
+
+}  // namespace rowfeed::tools::sweep

@@ -1,0 +1,619 @@
+#include "tools/reports/sweep.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "common/config_error.hpp"
+#include "common/nearest.hpp"
+#include "plant/seedlings.hpp"
+#include "rig/feeder_run.hpp"
+
+namespace rowfeed::tools::sweep {
+
+namespace {
+
+std::string num(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+std::uint64_t fnv1a(const std::string& text, std::uint64_t h = 0xcbf29ce484222325ull) {
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+std::string hex16(std::uint64_t v) {
+  char b[20];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(v));
+  return b;
+}
+
+using Edit = std::function<void(RunSetup&, double)>;
+
+Edit recipe_edit(void (*f)(sequences::Recipe&, double)) {
+  return [f](RunSetup& s, double v) { s.recipe_edits.push_back([f, v](sequences::Recipe& r) { f(r, v); }); };
+}
+
+// A key of config/plant_models.json's analytic_plug block; the plug model's own reader checks
+// it again when the run builds its plug.
+Edit analytic_plug_key(const char* key) {
+  return [key](RunSetup& s, double v) { s.config.plug_source.models["analytic_plug"][key] = v; };
+}
+
+std::vector<Parameter> make_parameters() {
+  using R = sequences::Recipe;
+  std::vector<Parameter> p;
+  p.push_back({"tray.cells", "cells", 72, 128, {72, 105, 128}, "tray type (the recipe recipes/tray<N>.json with it)",
+               [](RunSetup& s, double v) { s.test.tray_cells = static_cast<int>(v); }});
+  p.push_back({"run.rate_per_min", "/min", 0.5, 120, {}, "picks (rows) per minute",
+               [](RunSetup& s, double v) { s.rate_per_min = v; }});
+  p.push_back({"recipe.insertion_depth_mm", "mm", 20, 45, {},
+               "needle insertion depth aimed at; the clamp start moves with it, so the push rod's stroke stays "
+               "the recipe's (the arm lowers further, as TIAN 2023's fixed-stroke rod is set)",
+               recipe_edit([](R& r, double v) {
+                 r.clamp_start_mm += v - r.insertion_depth_mm;
+                 r.insertion_depth_mm = v;
+               })});
+  p.push_back({"recipe.clamp_start_mm", "mm", -20, 30, {},
+               "tip depth where the needles start to close (HU 2022's C_i); the stroke changes with it",
+               recipe_edit([](R& r, double v) { r.clamp_start_mm = v; })});
+  p.push_back({"recipe.grip_dwell_s", "s", 0, 5, {}, "needles closed before lifting",
+               recipe_edit([](R& r, double v) { r.grip_dwell_s = v; })});
+  p.push_back({"recipe.drop_dwell_s", "s", 0, 5, {}, "needles open before gathering",
+               recipe_edit([](R& r, double v) { r.drop_dwell_s = v; })});
+  auto pop = [&p](const char* name, const char* unit, double lo, double hi, const char* about,
+                  double plant::SeedlingPopulation::*field) {
+    p.push_back({name, unit, lo, hi, {}, about,
+                 [field](RunSetup& s, double v) { s.config.seedlings.population.*field = v; }});
+  };
+  using P = plant::SeedlingPopulation;
+  pop("seedlings.moisture_mean_pct", "%", 5, 90, "substrate moisture, mean of the batch", &P::moisture_mean_pct);
+  pop("seedlings.moisture_sd_pct", "%", 0, 30, "tray-to-tray moisture spread (sd)", &P::moisture_sd_pct);
+  pop("seedlings.height_mean_mm", "mm", 5, 200, "seedling (shoot) height, mean", &P::height_mean_mm);
+  pop("seedlings.height_sd_mm", "mm", 0, 50, "seedling height spread (sd)", &P::height_sd_mm);
+  pop("seedlings.root_binding_sd", "", 0, 1, "root binding spread (sd, 1 = nominal)", &P::root_binding_sd);
+  pop("seedlings.poor_root_fraction", "", 0, 1, "share of poorly rooted plugs", &P::poor_root_fraction);
+  pop("seedlings.empty_fraction", "", 0, 1, "share of empty cells", &P::empty_fraction);
+  pop("seedlings.offset_sd_mm", "mm", 0, 20, "stem off the cell centre (sd)", &P::offset_sd_mm);
+  auto drop = [&p](const char* name, const char* unit, double lo, double hi, const char* about,
+                   double plant::DropParams::*field) {
+    p.push_back({name, unit, lo, hi, {}, about, [field](RunSetup& s, double v) { s.config.seedlings.drop.*field = v; }});
+  };
+  using D = plant::DropParams;
+  drop("drop.grip_frequency_hz", "Hz", 0.5, 50, "pendulum frequency of a plug on the needles", &D::grip_frequency_hz);
+  drop("drop.damping_ratio", "", 0, 2, "damping ratio of that pendulum", &D::damping_ratio);
+  drop("drop.swing_length_mm", "mm", 1, 200, "grip point to the plug's centre of mass", &D::swing_length_mm);
+  drop("drop.leaf_stiffness_n_per_mm", "N/mm", 0, 1, "interlocked leaves as a spring", &D::leaf_stiffness_n_per_mm);
+  drop("drop.release_scatter_per_mm", "per mm", 0, 1, "landing scatter per mm of fall",
+       &D::release_scatter_per_mm);
+  auto plug = [&p](const char* name, const char* key, const char* unit, double lo, double hi, const char* about) {
+    p.push_back({name, unit, lo, hi, {}, about, analytic_plug_key(key)});
+  };
+  plug("plug.friction", "friction", "", 0.05, 2, "needle-plug friction coefficient (analytic plug)");
+  plug("plug.pull_out_mean_n", "pull_out_mean_n", "N", 0.1, 20, "mean pull-out force (analytic plug)");
+  plug("plug.crush_deformation_mm", "crush_deformation_mm", "mm", 1, 40, "deformation that crushes a plug (analytic plug)");
+  plug("plug.best_moisture_pct", "best_moisture_pct", "%", 5, 90, "moisture of the strongest plug (analytic plug)");
+  plug("plug.moisture_width_pct", "moisture_width_pct", "%", 1, 100, "how fast strength falls off it (analytic plug)");
+  return p;
+}
+
+}  // namespace
+
+std::string Parameter::check(double value) const {
+  const std::string u = unit.empty() ? "" : " " + unit;
+  if (!std::isfinite(value)) return name + ": " + num(value) + " is not a finite number";
+  if (!allowed.empty()) {
+    if (std::find(allowed.begin(), allowed.end(), value) != allowed.end()) return {};
+    std::string list;
+    for (double a : allowed) list += (list.empty() ? "" : ", ") + num(a);
+    return name + ": " + num(value) + " is not one of " + list + u;
+  }
+  if (value < min || value > max) return name + ": " + num(value) + " not in [" + num(min) + ", " + num(max) + "]" + u;
+  return {};
+}
+
+const std::vector<Parameter>& parameters() {
+  static const std::vector<Parameter> table = make_parameters();
+  return table;
+}
+
+const Parameter& parameter(const std::string& name) {
+  std::vector<std::string> names;
+  for (const auto& p : parameters()) {
+    if (p.name == name) return p;
+    names.push_back(p.name);
+  }
+  const auto near = nearest_names(name, names, 1);
+  throw ConfigError("unknown parameter '" + name + "'" +
+                    (near.empty() ? std::string() : " (did you mean '" + near.front() + "'?)") +
+                    "; `rowfeed sweep --list` names them all");
+}
+
+namespace {
+
+// A number as the whole text, or nullopt.
+std::optional<double> parse_number(const std::string& t) {
+  if (t.empty() || t.find_first_of(" \t") != std::string::npos) return std::nullopt;
+  char* end = nullptr;
+  const double v = std::strtod(t.c_str(), &end);
+  if (end == t.c_str() || *end != '\0') return std::nullopt;
+  return v;
+}
+
+std::pair<std::string, std::string> split_assignment(const std::string& text, const char* option) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw ConfigError(std::string(option) + " '" + text + "': expected NAME=VALUES");
+  return {text.substr(0, eq), text.substr(eq + 1)};
+}
+
+}  // namespace
+
+Factor parse_factor(const std::string& text) {
+  auto [name, rest] = split_assignment(text, "--factor");
+  const Parameter& p = parameter(name);
+  Factor f;
+  f.name = name;
+  if (rest.rfind("uniform:", 0) == 0) {
+    const std::string body = rest.substr(8);
+    const auto colon = body.find(':');
+    const auto lo = parse_number(body.substr(0, colon));
+    const auto hi = colon == std::string::npos ? std::nullopt : parse_number(body.substr(colon + 1));
+    if (!lo || !hi) throw ConfigError("--factor " + text + ": expected " + name + "=uniform:LO:HI");
+    for (double v : {*lo, *hi})
+      if (auto why = p.check(v); !why.empty()) throw ConfigError("--factor " + why);
+    if (!(*lo < *hi)) throw ConfigError("--factor " + text + ": LO must be below HI");
+    if (!p.allowed.empty()) throw ConfigError("--factor " + name + ": takes only the values listed, not a uniform range");
+    f.uniform = true;
+    f.lo = *lo;
+    f.hi = *hi;
+    return f;
+  }
+  std::size_t start = 0;
+  for (;;) {
+    const auto comma = rest.find(',', start);
+    const std::string item = rest.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const auto v = parse_number(item);
+    if (!v) throw ConfigError("--factor " + name + ": level '" + item + "' is not a number");
+    if (auto why = p.check(*v); !why.empty()) throw ConfigError("--factor " + why);
+    if (std::find(f.levels.begin(), f.levels.end(), *v) != f.levels.end())
+      throw ConfigError("--factor " + name + ": level " + num(*v) + " given twice");
+    f.levels.push_back(*v);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (f.levels.size() > 100) throw ConfigError("--factor " + name + ": at most 100 levels");
+  return f;
+}
+
+std::pair<std::string, double> parse_setting(const std::string& text) {
+  auto [name, rest] = split_assignment(text, "--set");
+  const Parameter& p = parameter(name);
+  const auto v = parse_number(rest);
+  if (!v) throw ConfigError("--set " + name + ": '" + rest + "' is not a number");
+  if (auto why = p.check(*v); !why.empty()) throw ConfigError("--set " + why);
+  return {name, *v};
+}
+
+const char* to_string(Kind k) {
+  switch (k) {
+    case Kind::l9: return "L9";
+    case Kind::factorial: return "factorial";
+    case Kind::single: return "single";
+    case Kind::montecarlo: return "montecarlo";
+  }
+  return "?";
+}
+
+Kind parse_kind(const std::string& text) {
+  for (Kind k : {Kind::l9, Kind::factorial, Kind::single, Kind::montecarlo})
+    if (text == to_string(k)) return k;
+  throw ConfigError("--design: '" + text + "' is not a design (L9, factorial, single, montecarlo)");
+}
+
+nlohmann::json Design::identity() const {
+  const DesignRequest& r = request;
+  nlohmann::json factors = nlohmann::json::array();
+  for (const auto& f : r.factors) {
+    if (f.uniform)
+      factors.push_back({{"name", f.name}, {"uniform", {f.lo, f.hi}}});
+    else
+      factors.push_back({{"name", f.name}, {"levels", f.levels}});
+  }
+  nlohmann::json fixed = nlohmann::json::array();
+  for (const auto& [name, v] : r.fixed) fixed.push_back({{"name", name}, {"value", v}});
+  return {{"design", to_string(r.kind)}, {"factors", factors},  {"fixed", fixed},
+          {"seeds", r.seeds},           {"base_seed", r.base_seed}, {"tray_cells", r.tray_cells},
+          {"trays", r.trays},           {"rate_per_min", r.rate_per_min}, {"plug", r.plug},
+          {"mc_runs", r.mc_runs},       {"config_digest", r.config_digest}, {"points", points()}};
+}
+
+std::string Design::digest() const { return hex16(fnv1a(identity().dump())); }
+
+Design make_design(const DesignRequest& req) {
+  Design d;
+  d.request = req;
+  DesignRequest& r = d.request;
+  if (r.seeds < 1 || r.seeds > 1000) throw ConfigError("--seeds: " + std::to_string(r.seeds) + " not in 1..1000");
+  if (r.kind == Kind::l9 && r.factors.empty()) {
+    // TIAN 2023 Table 2: tray (A), substrate moisture (B), seedling height (C), needle depth (D).
+    r.factors = {{"tray.cells", {72, 105, 128}},
+                 {"seedlings.moisture_mean_pct", {30, 40, 50}},
+                 {"seedlings.height_mean_mm", {40, 50, 60}},
+                 {"recipe.insertion_depth_mm", {36, 38, 40}}};
+  }
+  if (r.factors.empty()) throw ConfigError("--factor: the design names no factor (give --factor NAME=LEVELS)");
+  std::set<std::string> seen;
+  for (const auto& f : r.factors) {
+    (void)parameter(f.name);
+    if (!seen.insert(f.name).second) throw ConfigError("--factor " + f.name + ": given twice");
+    if (f.uniform != (r.kind == Kind::montecarlo))
+      throw ConfigError("--factor " + f.name + (f.uniform ? ": uniform:LO:HI is for --design montecarlo"
+                                                          : ": --design montecarlo draws from uniform:LO:HI ranges"));
+    if (!f.uniform && f.levels.empty()) throw ConfigError("--factor " + f.name + ": no levels");
+  }
+  // --set NAME=V for a factor of a single-factor design is its value while the others are
+  // swept (TIAN 2023 Fig. 11: moisture 40 %, height 50 mm, depth 38 mm); elsewhere it clashes.
+  std::set<std::string> fixed_seen;
+  for (const auto& [name, v] : r.fixed) {
+    (void)parameter(name);
+    if (!fixed_seen.insert(name).second) throw ConfigError("--set " + name + ": given twice");
+    if (seen.count(name) && r.kind != Kind::single)
+      throw ConfigError("--set " + name + ": also a factor (only --design single takes a factor's base value)");
+  }
+  const std::size_t nf = r.factors.size();
+  auto level_values = [&](const std::vector<int>& lv) {
+    std::vector<std::optional<double>> v(nf);
+    for (std::size_t f = 0; f < nf; ++f)
+      if (lv[f] >= 0) v[f] = r.factors[f].levels[lv[f]];
+    return v;
+  };
+  switch (r.kind) {
+    case Kind::l9: {
+      if (nf > 4) throw ConfigError("--design L9: at most 4 factors, got " + std::to_string(nf));
+      for (const auto& f : r.factors)
+        if (f.levels.size() != 3) throw ConfigError("--design L9: factor " + f.name + " needs 3 levels, got " +
+                                                    std::to_string(f.levels.size()));
+      for (const auto& row : doe::l9()) d.levels.emplace_back(row.begin(), row.begin() + static_cast<long>(nf));
+      break;
+    }
+    case Kind::factorial: {
+      std::vector<int> counts;
+      double total = 1;
+      for (const auto& f : r.factors) {
+        counts.push_back(static_cast<int>(f.levels.size()));
+        total *= static_cast<double>(f.levels.size());
+      }
+      if (total > 10000) throw ConfigError("--design factorial: " + num(total) + " points; at most 10000");
+      d.levels = doe::full_factorial(counts);
+      break;
+    }
+    case Kind::single:
+      for (std::size_t f = 0; f < nf; ++f)
+        for (std::size_t i = 0; i < r.factors[f].levels.size(); ++i) {
+          std::vector<int> lv(nf, -1);
+          lv[f] = static_cast<int>(i);
+          d.levels.push_back(lv);
+        }
+      break;
+    case Kind::montecarlo: {
+      if (r.mc_runs < 1) throw ConfigError("--runs: --design montecarlo needs the number of points (--runs N)");
+      if (r.mc_runs > 10000) throw ConfigError("--runs: at most 10000");
+      // Point p's draws: one generator from the base seed and p, the factors in their order.
+      for (int p = 0; p < r.mc_runs; ++p) {
+        plant::Random rng(plant::Random::derive(r.base_seed ^ 0x4d4f4e5445434152ull, static_cast<std::uint64_t>(p)));
+        std::vector<std::optional<double>> v;
+        for (const auto& f : r.factors) v.emplace_back(f.lo + (f.hi - f.lo) * rng.uniform());
+        d.levels.emplace_back(nf, -1);
+        d.values.push_back(v);
+      }
+      break;
+    }
+  }
+  if (r.kind != Kind::montecarlo)
+    for (const auto& lv : d.levels) d.values.push_back(level_values(lv));
+  if (static_cast<double>(d.points()) * r.seeds > 100000)
+    throw ConfigError("--seeds: " + std::to_string(d.points()) + " points x " + std::to_string(r.seeds) +
+                      " seeds is over 100000 runs");
+  return d;
+}
+
+Design design_from_identity(const nlohmann::json& j) {
+  try {
+    DesignRequest r;
+    r.kind = parse_kind(j.at("design").get<std::string>());
+    for (const auto& f : j.at("factors")) {
+      Factor x;
+      x.name = f.at("name").get<std::string>();
+      if (f.contains("uniform")) {
+        x.uniform = true;
+        x.lo = f.at("uniform").at(0).get<double>();
+        x.hi = f.at("uniform").at(1).get<double>();
+      } else {
+        x.levels = f.at("levels").get<std::vector<double>>();
+      }
+      r.factors.push_back(x);
+    }
+    for (const auto& s : j.at("fixed")) r.fixed.emplace_back(s.at("name").get<std::string>(), s.at("value").get<double>());
+    r.seeds = j.at("seeds").get<int>();
+    r.base_seed = j.at("base_seed").get<std::uint64_t>();
+    r.tray_cells = j.at("tray_cells").get<int>();
+    r.trays = j.at("trays").get<int>();
+    r.rate_per_min = j.at("rate_per_min").get<double>();
+    r.plug = j.at("plug").get<std::string>();
+    r.mc_runs = j.at("mc_runs").get<int>();
+    r.config_digest = j.at("config_digest").get<std::string>();
+    Design d = make_design(r);
+    if (d.identity() != j) throw ConfigError("the design does not rebuild to the same points");
+    return d;
+  } catch (const nlohmann::json::exception& e) {
+    throw ConfigError(std::string("design: ") + e.what());
+  }
+}
+
+std::string config_digest(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec))
+    if (it->is_regular_file()) names.push_back(fs::relative(it->path(), dir).generic_string());
+  std::sort(names.begin(), names.end());
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (const auto& n : names) {
+    std::ifstream in(fs::path(dir) / n, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    h = fnv1a(n + '\0' + s.str() + '\0', h);
+  }
+  return hex16(h);
+}
+
+RunSetup setup_for(const rig::ConfigFolder& config, const Design& d, int point) {
+  const DesignRequest& r = d.request;
+  RunSetup s{config, {}, r.rate_per_min, {}};
+  s.test.tray_cells = r.tray_cells;
+  s.test.trays = r.trays;
+  s.test.plug = r.plug;
+  std::string shown;  // the point's settings, for messages
+  for (const auto& p : parameters()) {
+    std::optional<double> v;
+    for (const auto& [name, x] : r.fixed)
+      if (name == p.name) v = x;
+    for (std::size_t f = 0; f < r.factors.size(); ++f)
+      if (r.factors[f].name == p.name && d.values[static_cast<std::size_t>(point)][f])
+        v = d.values[static_cast<std::size_t>(point)][f];
+    if (!v) continue;
+    p.apply(s, *v);
+    shown += (shown.empty() ? "" : ", ") + p.name + "=" + num(*v);
+  }
+  auto edits = s.recipe_edits;
+  s.test.adjust_recipe = [edits](sequences::Recipe& rec) {
+    for (const auto& e : edits) e(rec);
+  };
+  // The recipe the point runs, checked as a recipe file is.
+  sequences::Recipe rec = rig::load_recipe(s.config, "", s.test.tray_cells);
+  s.test.adjust_recipe(rec);
+  const std::string where = "point " + std::to_string(point + 1) + " (" + shown + ")";
+  if (rec.clamp_start_mm < -20 || rec.clamp_start_mm > 30)
+    throw ConfigError(where + ": the clamp start would be " + num(rec.clamp_start_mm) + " mm, not in [-20, 30] mm");
+  if (rec.insertion_depth_mm <= rec.clamp_start_mm)
+    throw ConfigError(where + ": the insertion depth must be deeper than the clamp start");
+  if (rec.rod_stroke_mm() > 50.0)
+    throw ConfigError(where + ": the push rod would need " + num(rec.rod_stroke_mm()) + " mm of stroke; it has 50 mm");
+  return s;
+}
+
+void check_design(const rig::ConfigFolder& config, const Design& d) {
+  for (int p = 0; p < d.points(); ++p) (void)setup_for(config, d, p);
+}
+
+nlohmann::json to_json(const RunRecord& r) {
+  nlohmann::json j = {{"run", r.run},         {"point", r.point},         {"replicate", r.replicate},
+                      {"seed", r.seed},       {"cells", r.cells},         {"seedlings", r.seedlings},
+                      {"s1", r.s1},           {"s2", r.s2},               {"s3", r.s3},
+                      {"success_pct", r.success_pct}, {"late_cycles", r.late_cycles},
+                      {"achieved_rate_per_min", r.achieved_rate_per_min}};
+  j["alarm"] = r.alarm ? nlohmann::json(*r.alarm) : nlohmann::json(nullptr);
+  return j;
+}
+
+RunRecord run_from_json(const nlohmann::json& j) {
+  RunRecord r;
+  r.run = j.at("run").get<int>();
+  r.point = j.at("point").get<int>();
+  r.replicate = j.at("replicate").get<int>();
+  r.seed = j.at("seed").get<std::uint64_t>();
+  r.cells = j.at("cells").get<int>();
+  r.seedlings = j.at("seedlings").get<int>();
+  r.s1 = j.at("s1").get<int>();
+  r.s2 = j.at("s2").get<int>();
+  r.s3 = j.at("s3").get<int>();
+  r.success_pct = j.at("success_pct").get<double>();
+  r.late_cycles = j.at("late_cycles").get<int>();
+  r.achieved_rate_per_min = j.at("achieved_rate_per_min").get<double>();
+  if (!j.at("alarm").is_null()) r.alarm = j.at("alarm").get<std::string>();
+  return r;
+}
+
+namespace {
+
+RunRecord run_one(const rig::ConfigFolder& config, const Design& d, int run) {
+  RunRecord out;
+  out.run = run;
+  out.point = run / d.request.seeds;
+  out.replicate = run % d.request.seeds;
+  out.seed = d.seed_of(run);
+  RunSetup s = setup_for(config, d, out.point);
+  s.test.seed = out.seed;
+  const rig::RateResult r = rig::run_cycle_test(s.config, s.test, s.rate_per_min);
+  out.cells = r.cells;
+  out.seedlings = r.seedlings;
+  out.s1 = r.pick_failures;
+  out.s2 = r.broken;
+  out.s3 = r.drop_failures;
+  out.late_cycles = r.late_cycles;
+  out.success_pct = r.success_pct;
+  out.achieved_rate_per_min = r.achieved_rate_per_min;
+  out.alarm = r.alarm;
+  return out;
+}
+
+}  // namespace
+
+std::vector<RunRecord> run_range(const rig::ConfigFolder& config, const Design& d, int first, int last, int jobs,
+                                 const Progress& progress) {
+  const int total = std::max(0, last - first);
+  std::vector<RunRecord> out(static_cast<std::size_t>(total));
+  std::atomic<int> next{0};
+  std::mutex m;
+  int done = 0;
+  std::exception_ptr error;
+  if (progress) progress(0, total);
+  auto work = [&] {
+    for (int k; (k = next++) < total;) {
+      try {
+        out[static_cast<std::size_t>(k)] = run_one(config, d, first + k);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(m);
+        if (!error) error = std::current_exception();
+        next = total;  // stop the others at their next run
+        return;
+      }
+      std::lock_guard<std::mutex> lock(m);
+      ++done;
+      if (progress) progress(done, total);
+    }
+  };
+  const int threads = std::clamp(jobs, 1, std::max(1, total));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+  return out;
+}
+
+std::pair<int, int> shard_runs(const Design& d, int shard, int shards) {
+  const long long n = d.runs();
+  return {static_cast<int>((shard - 1) * n / shards), static_cast<int>(shard * n / shards)};
+}
+
+std::pair<int, int> parse_shard(const std::string& text) {
+  const auto slash = text.find('/');
+  auto whole = [](const std::string& t) -> std::optional<int> {
+    if (t.empty() || t.size() > 5 || t.find_first_not_of("0123456789") != std::string::npos) return std::nullopt;
+    return std::stoi(t);
+  };
+  const auto i = slash == std::string::npos ? std::nullopt : whole(text.substr(0, slash));
+  const auto n = slash == std::string::npos ? std::nullopt : whole(text.substr(slash + 1));
+  if (!i || !n) throw ConfigError("--shard: '" + text + "' is not I/N (e.g. 2/4)");
+  if (*n < 1 || *n > 10000) throw ConfigError("--shard " + text + ": N not in 1..10000");
+  if (*i < 1 || *i > *n) throw ConfigError("--shard " + text + ": I not in 1.." + std::to_string(*n));
+  return {*i, *n};
+}
+
+namespace {
+constexpr const char* kTrailer = "#rowfeed-sweep-part ";
+}
+
+std::string part_name(const Design& d, int shard, int shards) {
+  return "sweep-" + d.digest() + "-part-" + std::to_string(shard) + "-of-" + std::to_string(shards) + ".json";
+}
+
+std::string part_text(const Design& d, int shard, int shards, const std::vector<RunRecord>& runs) {
+  nlohmann::json j = {{"format", "rowfeed-sweep-part/1"}, {"design", d.identity()}, {"digest", d.digest()},
+                      {"shard", shard},                   {"shards", shards},       {"runs", nlohmann::json::array()}};
+  for (const auto& r : runs) j["runs"].push_back(to_json(r));
+  const std::string body = j.dump(1) + "\n";
+  return body + kTrailer + d.digest() + " " + std::to_string(shard) + "/" + std::to_string(shards) + " " +
+         std::to_string(runs.size()) + " " + hex16(fnv1a(body)) + "\n";
+}
+
+std::optional<Part> read_part(const std::string& path, std::string* why) {
+  auto no = [why](const std::string& w) -> std::optional<Part> {
+    if (why) *why = w;
+    return std::nullopt;
+  };
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return no("cannot be read");
+  std::ostringstream s;
+  s << in.rdbuf();
+  const std::string text = s.str();
+  if (text.empty() || text.back() != '\n') return no("truncated (no complete last line)");
+  const auto cut = text.rfind('\n', text.size() - 2);
+  const std::string body = cut == std::string::npos ? "" : text.substr(0, cut + 1);
+  const std::string trailer = text.substr(body.size(), text.size() - body.size() - 1);
+  if (trailer.rfind(kTrailer, 0) != 0) return no("truncated (no trailer line)");
+  std::istringstream t(trailer.substr(std::string(kTrailer).size()));
+  std::string digest, shard_text, checksum;
+  std::size_t count = 0;
+  if (!(t >> digest >> shard_text >> count >> checksum)) return no("its trailer line is damaged");
+  if (checksum != hex16(fnv1a(body))) return no("its checksum does not match its contents");
+  try {
+    const auto j = nlohmann::json::parse(body);
+    Part p;
+    p.design = design_from_identity(j.at("design"));
+    p.shard = j.at("shard").get<int>();
+    p.shards = j.at("shards").get<int>();
+    if (p.design.digest() != digest || j.at("digest").get<std::string>() != digest)
+      return no("its design digest does not match its design");
+    if (shard_text != std::to_string(p.shard) + "/" + std::to_string(p.shards) || p.shard < 1 || p.shard > p.shards)
+      return no("its shard is not the trailer's");
+    for (const auto& r : j.at("runs")) p.runs.push_back(run_from_json(r));
+    const auto [first, last] = shard_runs(p.design, p.shard, p.shards);
+    if (p.runs.size() != count || static_cast<int>(count) != last - first) return no("it holds the wrong number of runs");
+    for (std::size_t k = 0; k < p.runs.size(); ++k)
+      if (p.runs[k].run != first + static_cast<int>(k)) return no("its runs are not the shard's");
+    return p;
+  } catch (const std::exception& e) {
+    return no(std::string("not a part file (") + e.what() + ")");
+  }
+}
+
+std::vector<RunRecord> merge_parts(const std::vector<Part>& parts, const std::vector<std::string>& names,
+                                   Design* design) {
+  if (parts.empty()) throw ConfigError("merge: no part files");
+  const Part& first = parts.front();
+  std::map<int, std::string> by_shard;
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    const Part& p = parts[k];
+    if (p.design.digest() != first.design.digest())
+      throw ConfigError("merge: " + names[k] + " is of design " + p.design.digest() + ", " + names[0] + " of " +
+                        first.design.digest() + "; parts of different designs");
+    if (p.shards != first.shards)
+      throw ConfigError("merge: " + names[k] + " is shard " + std::to_string(p.shard) + " of " +
+                        std::to_string(p.shards) + ", " + names[0] + " one of " + std::to_string(first.shards));
+    if (auto [it, fresh] = by_shard.emplace(p.shard, names[k]); !fresh)
+      throw ConfigError("merge: shard " + std::to_string(p.shard) + "/" + std::to_string(p.shards) +
+                        " given twice (" + it->second + ", " + names[k] + ")");
+  }
+  std::string missing;
+  for (int s = 1; s <= first.shards; ++s)
+    if (!by_shard.count(s)) missing += (missing.empty() ? "" : ", ") + std::to_string(s);
+  if (!missing.empty())
+    throw ConfigError("merge: shard" + std::string(missing.find(',') != std::string::npos ? "s " : " ") + missing +
+                      " of " + std::to_string(first.shards) + " missing");
+  std::vector<const Part*> ordered(static_cast<std::size_t>(first.shards));
+  for (const auto& p : parts) ordered[static_cast<std::size_t>(p.shard - 1)] = &p;
+  std::vector<RunRecord> runs;
+  for (const Part* p : ordered) runs.insert(runs.end(), p->runs.begin(), p->runs.end());
+  *design = first.design;
+  return runs;
+}
+
+}  // namespace rowfeed::tools::sweep
