@@ -22,7 +22,7 @@ cleanup() {
   rm -rf "$TMP"
 }
 trap cleanup EXIT
-die() { echo "FAIL: $*"; for f in "$TMP"/*.log "$TMP"/parts/*.out; do [ -f "$f" ] && { echo "== $f"; tail -20 "$f"; }; done; exit 1; }
+die() { echo "FAIL: $*"; for f in "$TMP"/*.log "$TMP"/munge/*.log "$TMP"/parts/*.out; do [ -f "$f" ] && { echo "== $f"; tail -20 "$f"; }; done; exit 1; }
 
 "$BIN" sweep "${SWEEP[@]}" --no-progress --json "$TMP/whole.json" >"$TMP/whole.txt" || die "unsharded sweep failed"
 
@@ -48,7 +48,7 @@ M=$TMP/munge; mkdir -p "$M"
 dd if=/dev/urandom of="$M/munge.key" bs=1 count=1024 status=none
 chown -R munge:munge "$M"; chmod 711 "$M"; chmod 400 "$M/munge.key"  # munged wants its socket folder o+x
 setpriv --reuid=munge --regid=munge --init-groups munged -F --key-file="$M/munge.key" --socket="$M/munge.sock" \
-  --pid-file="$M/munged.pid" --log-file="$M/munged.log" --seed-file="$M/munged.seed" &
+  --pid-file="$M/munged.pid" --log-file="$M/munged.log" --seed-file="$M/munged.seed" 2>>"$M/munged.log" &
 PIDS+=($!)
 for _ in $(seq 50); do [ -S "$M/munge.sock" ] && break; sleep 0.1; done
 [ -S "$M/munge.sock" ] || die "munged did not start: $(cat "$M/munged.log" 2>/dev/null)"
@@ -125,4 +125,6 @@ done
 cmp "$TMP/whole.json" "$TMP/merged.json" || die "merged JSON differs from the unsharded run"
 n=$(ls "$TMP"/parts/sweep-*-part-*-of-4.json | wc -l)
 [ "$n" -eq 4 ] || die "expected 4 part files, found $n"
+echo "== shard 1's job output:"; cat "$TMP/parts/shard-1.out"
+echo "== the merge job's output (first lines):"; head -n 12 "$TMP/parts/merge.out"
 echo "ok: 4-task Slurm array + dependent merge equal to the unsharded run byte for byte ($(wc -c <"$TMP/whole.json") bytes, $(( $(date +%s) - start )) s)"

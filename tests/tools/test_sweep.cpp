@@ -215,10 +215,10 @@ TEST_CASE("sweep report: a run that stopped on an alarm is counted and leaves th
   std::vector<sweep::RunRecord> runs(2);
   for (int k = 0; k < 2; ++k) {
     runs[k].run = runs[k].point = k;
-    runs[k].seedlings = 140;
-    runs[k].success_pct = 100;
+    runs[k].result.seedlings = 140;
+    runs[k].result.success_pct = 100;
   }
-  runs[1].alarm = "TRAY_MISSING: no tray";
+  runs[1].result.alarm = "TRAY_MISSING: no tray";
   const auto rep = sweep::make_report(d, runs);
   CHECK(rep.alarmed == 1);
   CHECK_FALSE(rep.ranges);

@@ -132,7 +132,7 @@ void run_sweep(const SweepOptions& o) {
     const auto runs = sweep::run_range(config, design, first, last, o.jobs, progress_bar(o.progress));
     write_file_atomic(path, sweep::part_text(design, shard, shards, runs));
     int alarmed = 0;
-    for (const auto& r : runs) alarmed += r.alarm ? 1 : 0;
+    for (const auto& r : runs) alarmed += r.result.alarm ? 1 : 0;
     std::printf("shard %d/%d of sweep %s: runs %d-%d of %d written to %s%s\n", shard, shards, design.digest().c_str(),
                 first + 1, last, design.runs(), path.c_str(),
                 alarmed ? (" (" + std::to_string(alarmed) + " stopped on an alarm)").c_str() : "");

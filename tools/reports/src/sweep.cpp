@@ -423,30 +423,32 @@ void check_design(const rig::ConfigFolder& config, const Design& d) {
 }
 
 nlohmann::json to_json(const RunRecord& r) {
+  const SeedRun& x = r.result;
   nlohmann::json j = {{"run", r.run},         {"point", r.point},         {"replicate", r.replicate},
-                      {"seed", r.seed},       {"cells", r.cells},         {"seedlings", r.seedlings},
-                      {"s1", r.s1},           {"s2", r.s2},               {"s3", r.s3},
-                      {"success_pct", r.success_pct}, {"late_cycles", r.late_cycles},
+                      {"seed", x.seed},       {"cells", r.cells},         {"seedlings", x.seedlings},
+                      {"s1", x.pick_failures}, {"s2", x.broken},          {"s3", x.drop_failures},
+                      {"success_pct", x.success_pct}, {"late_cycles", x.late_cycles},
                       {"achieved_rate_per_min", r.achieved_rate_per_min}};
-  j["alarm"] = r.alarm ? nlohmann::json(*r.alarm) : nlohmann::json(nullptr);
+  j["alarm"] = x.alarm ? nlohmann::json(*x.alarm) : nlohmann::json(nullptr);
   return j;
 }
 
 RunRecord run_from_json(const nlohmann::json& j) {
   RunRecord r;
+  SeedRun& x = r.result;
   r.run = j.at("run").get<int>();
   r.point = j.at("point").get<int>();
   r.replicate = j.at("replicate").get<int>();
-  r.seed = j.at("seed").get<std::uint64_t>();
+  x.seed = j.at("seed").get<std::uint64_t>();
   r.cells = j.at("cells").get<int>();
-  r.seedlings = j.at("seedlings").get<int>();
-  r.s1 = j.at("s1").get<int>();
-  r.s2 = j.at("s2").get<int>();
-  r.s3 = j.at("s3").get<int>();
-  r.success_pct = j.at("success_pct").get<double>();
-  r.late_cycles = j.at("late_cycles").get<int>();
+  x.seedlings = j.at("seedlings").get<int>();
+  x.pick_failures = j.at("s1").get<int>();
+  x.broken = j.at("s2").get<int>();
+  x.drop_failures = j.at("s3").get<int>();
+  x.success_pct = j.at("success_pct").get<double>();
+  x.late_cycles = j.at("late_cycles").get<int>();
   r.achieved_rate_per_min = j.at("achieved_rate_per_min").get<double>();
-  if (!j.at("alarm").is_null()) r.alarm = j.at("alarm").get<std::string>();
+  if (!j.at("alarm").is_null()) x.alarm = j.at("alarm").get<std::string>();
   return r;
 }
 
@@ -457,19 +459,12 @@ RunRecord run_one(const rig::ConfigFolder& config, const Design& d, int run) {
   out.run = run;
   out.point = run / d.request.seeds;
   out.replicate = run % d.request.seeds;
-  out.seed = d.seed_of(run);
   RunSetup s = setup_for(config, d, out.point);
-  s.test.seed = out.seed;
+  s.test.seed = d.seed_of(run);
   const rig::RateResult r = rig::run_cycle_test(s.config, s.test, s.rate_per_min);
+  out.result = seed_run(s.test.seed, r);
   out.cells = r.cells;
-  out.seedlings = r.seedlings;
-  out.s1 = r.pick_failures;
-  out.s2 = r.broken;
-  out.s3 = r.drop_failures;
-  out.late_cycles = r.late_cycles;
-  out.success_pct = r.success_pct;
   out.achieved_rate_per_min = r.achieved_rate_per_min;
-  out.alarm = r.alarm;
   return out;
 }
 

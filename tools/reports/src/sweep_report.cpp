@@ -54,18 +54,18 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
   r.points.resize(static_cast<std::size_t>(d.points()));
   for (const auto& run : r.runs) {
     PointSummary& p = r.points[static_cast<std::size_t>(run.point)];
-    if (run.alarm) {
+    if (run.result.alarm) {
       ++p.alarmed;
       ++r.alarmed;
       continue;
     }
     ++p.completed;
     p.cells += run.cells;
-    p.seedlings += run.seedlings;
-    p.s1 += run.s1;
-    p.s2 += run.s2;
-    p.s3 += run.s3;
-    p.s_by_replicate.push_back(run.success_pct);
+    p.seedlings += run.result.seedlings;
+    p.s1 += run.result.pick_failures;
+    p.s2 += run.result.broken;
+    p.s3 += run.result.drop_failures;
+    p.s_by_replicate.push_back(run.result.success_pct);
   }
   for (auto& p : r.points) {
     if (p.completed > 0) p.mean_s_pct = doe::mean_ci95(p.s_by_replicate).mean;
@@ -95,9 +95,9 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
       if (const int b = bin_of(p); b >= 0) ++points_at[static_cast<std::size_t>(b)];
     for (const auto& run : r.runs) {
       const int b = bin_of(run.point);
-      if (b < 0 || run.alarm) continue;
-      obs[static_cast<std::size_t>(b)].push_back(run.success_pct);
-      sum[static_cast<std::size_t>(b)][static_cast<std::size_t>(run.replicate)] += run.success_pct;
+      if (b < 0 || run.result.alarm) continue;
+      obs[static_cast<std::size_t>(b)].push_back(run.result.success_pct);
+      sum[static_cast<std::size_t>(b)][static_cast<std::size_t>(run.replicate)] += run.result.success_pct;
       ++got[static_cast<std::size_t>(b)][static_cast<std::size_t>(run.replicate)];
     }
     for (int b = 0; b < bins; ++b) {
@@ -131,7 +131,7 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
     std::vector<double> y;
     for (const auto& run : r.runs) {
       table.push_back(d.levels[static_cast<std::size_t>(run.point)]);
-      y.push_back(run.success_pct);
+      y.push_back(run.result.success_pct);
     }
     r.anova = doe::anova(table, counts, y);
     // Intervals of K and R: the analysis of each seed alone, its spread around the figures.
@@ -166,7 +166,7 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
         const int lv = d.levels[static_cast<std::size_t>(run.point)][f];
         if (lv < 0) continue;
         table.push_back({lv});
-        y.push_back(run.success_pct);
+        y.push_back(run.result.success_pct);
       }
       r.single_anova.push_back(doe::anova(table, {static_cast<int>(d.request.factors[f].levels.size())}, y));
     }
@@ -253,16 +253,16 @@ std::string to_csv(const Report& r) {
   out += ",cells,seedlings,s1,s2,s3,success_pct,late_cycles,alarm\n";
   for (const auto& run : r.runs) {
     out += std::to_string(run.run) + "," + std::to_string(run.point) + "," + std::to_string(run.replicate) + "," +
-           std::to_string(run.seed);
+           std::to_string(run.result.seed);
     for (std::size_t f = 0; f < factors.size(); ++f) {
       const auto& v = r.design.values[static_cast<std::size_t>(run.point)][f];
       out += "," + (v ? fmt("%.12g", *v) : std::string());
     }
-    out += "," + std::to_string(run.cells) + "," + std::to_string(run.seedlings) + "," + std::to_string(run.s1) + "," +
-           std::to_string(run.s2) + "," + std::to_string(run.s3) + "," + fmt("%.4f", run.success_pct) + "," +
-           std::to_string(run.late_cycles) + ",";
-    if (run.alarm) {
-      std::string a = *run.alarm;
+    out += "," + std::to_string(run.cells) + "," + std::to_string(run.result.seedlings) + "," + std::to_string(run.result.pick_failures) + "," +
+           std::to_string(run.result.broken) + "," + std::to_string(run.result.drop_failures) + "," + fmt("%.4f", run.result.success_pct) + "," +
+           std::to_string(run.result.late_cycles) + ",";
+    if (run.result.alarm) {
+      std::string a = *run.result.alarm;
       for (char& c : a)
         if (c == '"') c = '\'';
       out += "\"" + a + "\"";
@@ -285,8 +285,8 @@ std::string format_report(const Report& r) {
                      : q.kind == Kind::factorial  ? "full factorial"
                      : q.kind == Kind::single     ? "one factor at a time (TIAN 2023 Fig. 11 style)"
                                                   : "Monte-Carlo, uniform draws";
-  std::snprintf(b, sizeof b, "sweep %s: %s, %d points x %d seed%s = %d runs; %d-cell default tray, %d trays a run at %g/min, seeds %llu..%llu, plug model %s",
-                d.digest().c_str(), what, d.points(), q.seeds, q.seeds > 1 ? "s" : "", d.runs(), q.tray_cells, q.trays,
+  std::snprintf(b, sizeof b, "sweep %s: %s, %d points x %d seed%s = %d runs; %d-cell default tray, %d tray%s a run at %g/min, seeds %llu..%llu, plug model %s",
+                d.digest().c_str(), what, d.points(), q.seeds, q.seeds > 1 ? "s" : "", d.runs(), q.tray_cells, q.trays, q.trays > 1 ? "s" : "",
                 q.rate_per_min, static_cast<unsigned long long>(q.base_seed),
                 static_cast<unsigned long long>(q.base_seed + static_cast<std::uint64_t>(q.seeds) - 1), q.plug.c_str());
   line(b);
@@ -330,9 +330,9 @@ std::string format_report(const Report& r) {
 
   if (r.alarmed) {
     for (const auto& run : r.runs)
-      if (run.alarm)
+      if (run.result.alarm)
         line("alarm: run " + std::to_string(run.run + 1) + " (point " + std::to_string(run.point + 1) + ", seed " +
-             std::to_string(run.seed) + "): " + *run.alarm);
+             std::to_string(run.result.seed) + "): " + *run.result.alarm);
     line("analysis left out: " + std::to_string(r.alarmed) + " of " + std::to_string(r.runs.size()) +
          " runs stopped on an alarm (they are not averaged in; the sweep fails)");
   }

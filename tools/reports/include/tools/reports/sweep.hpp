@@ -22,6 +22,7 @@
 #include "rig/rig.hpp"
 #include "sequences/recipe.hpp"
 #include "tools/reports/doe.hpp"
+#include "tools/reports/seed_study.hpp"
 #include "tools/reports/stats.hpp"
 
 namespace rowfeed::tools::sweep {
@@ -117,14 +118,13 @@ RunSetup setup_for(const rig::ConfigFolder& config, const Design& d, int point);
 /// Checks every point's setup before anything runs.
 void check_design(const rig::ConfigFolder& config, const Design& d);
 
-/// One run's outcome.
+/// One run's outcome: its place in the design and the figures a seed study keeps of a run
+/// (seed, alarm, seedlings, S1-S3, S % over the seedlings present), with the cells picked.
 struct RunRecord {
   int run = 0, point = 0, replicate = 0;
-  std::uint64_t seed = 0;
-  int cells = 0, seedlings = 0, s1 = 0, s2 = 0, s3 = 0, late_cycles = 0;
-  double success_pct = 0;           ///< over seedlings present
+  SeedRun result;
+  int cells = 0;
   double achieved_rate_per_min = 0;
-  std::optional<std::string> alarm;  ///< the run stopped on this alarm
 };
 nlohmann::json to_json(const RunRecord& r);
 RunRecord run_from_json(const nlohmann::json& j);
