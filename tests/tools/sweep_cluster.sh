@@ -24,10 +24,11 @@ cleanup() {
 trap cleanup EXIT
 die() { echo "FAIL: $*"; for f in "$TMP"/*.log "$TMP"/munge/*.log "$TMP"/parts/*.out; do [ -f "$f" ] && { echo "== $f"; tail -20 "$f"; }; done; exit 1; }
 
-"$BIN" sweep "${SWEEP[@]}" --no-progress --json "$TMP/whole.json" >"$TMP/whole.txt" || die "unsharded sweep failed"
+unsharded() { "$BIN" sweep "${SWEEP[@]}" --no-progress --json "$TMP/whole.json" >"$TMP/whole.txt" || die "unsharded sweep failed"; }
 
 if [ "$MODE" = parallel ]; then
   command -v parallel >/dev/null || { echo "SKIP: GNU parallel is not installed"; exit 77; }
+  unsharded
   mkdir -p "$TMP/parts"
   parallel -j2 "$BIN" sweep "${SWEEP[@]}" --no-progress --shard {}/4 --parts-dir "$TMP/parts" ::: 1 2 3 4 \
     || die "parallel shards failed"
@@ -42,6 +43,7 @@ for c in munged slurmctld slurmd sbatch squeue; do
 done
 [ "$(id -u)" -eq 0 ] || die "the Slurm test starts slurmctld and slurmd and needs root"
 id munge >/dev/null 2>&1 || die "the munge package is installed but its user 'munge' is missing"
+unsharded
 
 # munge: a key of our own, its socket in our folder, run as the munge user.
 M=$TMP/munge; mkdir -p "$M"

@@ -422,7 +422,8 @@ std::string format_report(const Report& r) {
       }
       row += fmt("%.2f", e.s_pct.mean);
       if (e.s_pct.half_width)
-        row += " [" + fmt("%.2f", e.s_pct.mean - *e.s_pct.half_width) + ", " + fmt("%.2f", e.s_pct.mean + *e.s_pct.half_width) + "]";
+        row += " [" + fmt("%.2f", std::max(0.0, e.s_pct.mean - *e.s_pct.half_width)) + ", " +
+               fmt("%.2f", std::min(100.0, e.s_pct.mean + *e.s_pct.half_width)) + "]";  // S % is in [0, 100]
       row += " (" + std::to_string(e.runs) + ")";
     }
     line(row);
@@ -431,7 +432,7 @@ std::string format_report(const Report& r) {
       const auto& x = a.factors.front();
       if (x.f)
         line("    one-way ANOVA: F(" + std::to_string(x.df) + ", " + std::to_string(a.df_error) + ") = " + fmt("%.2f", *x.f) +
-             ", p = " + fmt("%.4f", *x.p) + " " + doe::significance(x.p));
+             ", p " + (*x.p < 1e-4 ? std::string("< 0.0001") : "= " + fmt("%.4f", *x.p)) + " " + doe::significance(x.p));
       else
         line("    one-way ANOVA: no F with one seed (use --seeds 2 or more)");
     }
