@@ -136,6 +136,14 @@ TEST_CASE("A full factorial's ANOVA takes the residual as its error") {
   CHECK(doe::significance(a.factors[0].p) == "**");
 }
 
+TEST_CASE("An ANOVA of runs that do not differ has no F, not an infinite one") {
+  const auto a = doe::anova(doe::full_factorial({3, 3}), {3, 3}, std::vector<double>(9, 97.14285714285714));
+  CHECK(a.factors[0].ss == 0.0);
+  CHECK(a.ss_error == 0.0);
+  CHECK_FALSE(a.factors[0].f);
+  CHECK(doe::significance(a.factors[0].p) == "");
+}
+
 TEST_CASE("sweep parameters: unknown names, values out of range, duplicates refused with the name") {
   CHECK_THROWS_WITH(sweep::parse_factor("recipe.insertion_dept_mm=36,38"),
                     Catch::Contains("unknown parameter 'recipe.insertion_dept_mm'") &&

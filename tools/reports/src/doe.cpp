@@ -110,7 +110,11 @@ Anova anova(const LevelTable& table, const std::vector<int>& levels_per_factor, 
   const double ct = total * total / n;  // correction term T²/N
   double sum_sq = 0;
   for (double v : y) sum_sq += v * v;
-  a.ss_total = std::max(0.0, sum_sq - ct);
+  // Sums of squares are differences of numbers of the size of sum_sq: below this they are
+  // round-off (an effect of exactly nothing would otherwise get an F of 1e-12 / 0 = inf).
+  const double noise = 1e-12 * sum_sq;
+  auto clean = [noise](double ss) { return ss < noise ? 0.0 : ss; };
+  a.ss_total = clean(sum_sq - ct);
   a.df_total = static_cast<int>(y.size()) - 1;
   const auto ranges = range_analysis(table, levels_per_factor, y);
   double ss_factors = 0;
@@ -120,7 +124,7 @@ Anova anova(const LevelTable& table, const std::vector<int>& levels_per_factor, 
     double s = 0;
     for (std::size_t i = 0; i < ranges[f].k_sum.size(); ++i)
       if (ranges[f].runs[i] > 0) s += ranges[f].k_sum[i] * ranges[f].k_sum[i] / ranges[f].runs[i];
-    row.ss = std::max(0.0, s - ct);
+    row.ss = clean(s - ct);
     row.df = levels_per_factor[f] - 1;
     row.ms = row.df > 0 ? row.ss / row.df : 0.0;
     ss_factors += row.ss;
@@ -130,14 +134,14 @@ Anova anova(const LevelTable& table, const std::vector<int>& levels_per_factor, 
   a.df_error = a.df_total - df_factors;
   if (a.df_error > 0) {
     a.residual_error = true;
-    a.ss_error = std::max(0.0, a.ss_total - ss_factors);
+    a.ss_error = clean(a.ss_total - ss_factors);
   } else if (a.factors.size() >= 2) {
     // No residual: pool the factor with the smallest SS as the error (TIAN 2023 Table 5).
     std::size_t smallest = 0;
     for (std::size_t f = 1; f < a.factors.size(); ++f)
       if (a.factors[f].ss < a.factors[smallest].ss) smallest = f;
     a.factors[smallest].pooled_into_error = true;
-    a.ss_error = a.factors[smallest].ss + std::max(0.0, a.ss_total - ss_factors);
+    a.ss_error = a.factors[smallest].ss + clean(a.ss_total - ss_factors);
     a.df_error = a.factors[smallest].df + a.df_error;
   } else {
     a.df_error = 0;

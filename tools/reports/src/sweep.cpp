@@ -275,6 +275,13 @@ Design make_design(const DesignRequest& req) {
     if (seen.count(name) && r.kind != Kind::single)
       throw ConfigError("--set " + name + ": also a factor (only --design single takes a factor's base value)");
   }
+  // The plug.* parameters are the analytic plug's; another model would ignore them.
+  auto analytic_only = [&r](const std::string& name, const char* option) {
+    if (name.rfind("plug.", 0) == 0 && r.plug != "analytic")
+      throw ConfigError(std::string(option) + " " + name + ": a parameter of the analytic plug model, not of --plug " + r.plug);
+  };
+  for (const auto& f : r.factors) analytic_only(f.name, "--factor");
+  for (const auto& [name, v] : r.fixed) analytic_only(name, "--set");
   const std::size_t nf = r.factors.size();
   auto level_values = [&](const std::vector<int>& lv) {
     std::vector<std::optional<double>> v(nf);
@@ -544,6 +551,8 @@ std::optional<Part> read_part(const std::string& path, std::string* why) {
     if (why) *why = w;
     return std::nullopt;
   };
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) return no("it is a folder");
   std::ifstream in(path, std::ios::binary);
   if (!in) return no("cannot be read");
   std::ostringstream s;

@@ -399,7 +399,7 @@ std::string format_report(const Report& r) {
   if (r.anova) {
     line("");
     const auto& a = *r.anova;
-    std::string err = a.residual_error ? "the residual (" + std::to_string(a.df_error) + " df: seed-to-seed scatter and interactions)"
+    std::string err = a.residual_error ? "the residual (" + std::to_string(a.df_error) + " df: " + (q.seeds > 1 ? "seed-to-seed scatter and interactions" : "the interactions") + ")"
                       : a.df_error > 0 ? "no residual degrees of freedom, so the factor with the smallest SS is pooled as the error, as TIAN 2023 Table 5 does with B"
                                        : "none";
     line("analysis of variance" + std::string(tian ? " (TIAN 2023 Table 5)" : "") + " over every run; error: " + err);
