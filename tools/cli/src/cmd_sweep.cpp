@@ -116,6 +116,10 @@ void run_sweep(const SweepOptions& o) {
     if (!o.out.json_file.empty() || !o.out.csv_file.empty() || !o.out.svg_dir.empty())
       throw ConfigError("--shard: a shard writes a part file; `rowfeed merge` the parts for --json, --csv, --svg-dir");
     const auto [shard, shards] = sweep::parse_shard(o.shard);
+    // Shards of one sweep start at once on a cluster: each makes the folder if it is missing.
+    std::error_code ec;
+    std::filesystem::create_directories(o.parts_dir, ec);
+    if (ec) throw WriteError(o.parts_dir + ": cannot create the parts folder: " + ec.message());
     const std::string path = (std::filesystem::path(o.parts_dir) / sweep::part_name(design, shard, shards)).string();
     const auto [first, last] = sweep::shard_runs(design, shard, shards);
     std::string why;
@@ -125,7 +129,7 @@ void run_sweep(const SweepOptions& o) {
                     design.digest().c_str(), path.c_str(), first + 1, last);
         return;
       }
-      std::fprintf(stderr, "rowfeed: %s is not complete (%s); running shard %d/%d again\n", path.c_str(), why.c_str(),
+      std::fprintf(stderr, "rowfeed: %s is not complete: %s; running shard %d/%d again\n", path.c_str(), why.c_str(),
                    shard, shards);
     }
     check_writable(path);
@@ -172,7 +176,7 @@ void register_sweep(CLI::App& app) {
       ->check(integer_in(1, 256))
       ->capture_default_str();
   cmd->add_option("--shard", o->shard, "I/N: run the I-th of N parts into a part file (merge them with rowfeed merge)");
-  cmd->add_option("--parts-dir", o->parts_dir, "--shard: folder of the part files")->capture_default_str();
+  cmd->add_option("--parts-dir", o->parts_dir, "--shard: folder of the part files (made if missing)")->capture_default_str();
   add_outputs(*cmd, o->out);
   cmd->add_flag("!--no-progress", o->progress, "no progress bar");
   cmd->add_flag("--list", o->list, "list the parameters a factor can name, with units and ranges");
