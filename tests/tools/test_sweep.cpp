@@ -112,7 +112,7 @@ TEST_CASE("incomplete beta, F and t against closed forms and tables") {
   CHECK_FALSE(doe::mean_ci95({5}).half_width);
 }
 
-TEST_CASE("The L9 array is orthogonal; a damaged copy and a non-array are not") {
+TEST_CASE("The L9 array is orthogonal, a damaged copy and a non-array are not") {
   CHECK(doe::is_orthogonal(doe::l9(), 3));
   CHECK(doe::l9().size() == 9);
   auto broken = doe::l9();
@@ -237,7 +237,7 @@ TEST_CASE("sweep report: a run that stopped on an alarm is counted and leaves th
   CHECK(sweep::to_json(rep).at("alarmed_runs") == 1);
 }
 
-TEST_CASE("rowfeed sweep: shards merged byte for byte into the unsharded JSON; jobs change nothing") {
+TEST_CASE("rowfeed sweep: shards merged byte for byte into the unsharded JSON, jobs change nothing") {
   const auto dir = temp_dir("sweep_shards");
   const std::string design = "sweep --design single --factor recipe.insertion_depth_mm=34,38 "
                              "--factor seedlings.moisture_mean_pct=30,50 --trays 1 --seeds 2 --no-progress";

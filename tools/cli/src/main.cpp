@@ -80,13 +80,13 @@ int main(int argc, char** argv) {
   rowfeed::tools::register_run(app);
   rowfeed::tools::register_cycletest(app);
   rowfeed::tools::register_faults(app);
-  rowfeed::tools::register_sweep(app);
   rowfeed::tools::register_step(app);
   rowfeed::tools::register_trace(app);
   rowfeed::tools::register_plot(app);
   rowfeed::tools::register_dem_commands(app);
   rowfeed::tools::register_bench(app);
   rowfeed::tools::register_plant_server(app);
+  rowfeed::tools::register_sweep(app);
   refuse_empty_values(app);
   if (unknown_subcommand(app, argc, argv)) return kBadInput;
   try {
