@@ -257,6 +257,7 @@ Design make_design(const DesignRequest& req) {
                  {"recipe.insertion_depth_mm", {36, 38, 40}}};
   }
   if (r.factors.empty()) throw ConfigError("--factor: the design names no factor (give --factor NAME=LEVELS)");
+  if (r.factors.size() > 26) throw ConfigError("--factor: at most 26 factors (A-Z), got " + std::to_string(r.factors.size()));
   std::set<std::string> seen;
   for (const auto& f : r.factors) {
     (void)parameter(f.name);
