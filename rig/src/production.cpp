@@ -149,8 +149,6 @@ std::string config_digest(const ConfigFolder& config) {
 }
 
 ProductionResult run_production(const ConfigFolder& config, const ProductionOptions& opt) {
-  if (!opt.world.faults.empty())
-    throw ConfigError("--fault: not with --retain (a production run replays its world; inject faults without it)");
   if (opt.world.on_pick) throw ConfigError("--picks: not with --retain");
   BackendChoice backend = opt.backend;
   if (backend.hal == "modbus") {
@@ -169,7 +167,8 @@ ProductionResult run_production(const ConfigFolder& config, const ProductionOpti
   // The file is read before anything is built on it: a warm start of a modbus run must not
   // rebuild the server's world.
   LogIdentity id{opt.world.tray_cells, opt.world.trays, opt.world.seed, opt.world.plug, backend.hal, {},
-                 backend.hal == "sim" ? config_digest(config) : "-"};
+                 backend.hal == "sim" ? config_digest(config) : "-", {}};
+  for (const std::string& f : opt.world.faults) id.faults += (id.faults.empty() ? "" : ";") + f;
   std::string cold_image;
   {
     // The program's retained layout and a cold start's image, from a program that never runs.
@@ -237,10 +236,24 @@ ProductionResult run_production(const ConfigFolder& config, const ProductionOpti
   };
   res.segment = log.begin_segment(res.warm, commit_point());
   program.retained().mark_committed();
+  int commits = 0;
+  if (res.warm) {
+    // The new controller starts with no alarm: what was still raised is cleared by the restart.
+    std::vector<AlarmRecord> cleared = log.open_alarms();
+    for (AlarmRecord& a : cleared) {
+      a.time_s = hal::to_seconds(task.now());
+      a.text = "cleared by the controller's restart (was: " + a.text + ")";
+    }
+    if (!cleared.empty()) {
+      ++commits;
+      log.commit({}, cleared, commit_point(), [&] {
+        if (opt.inside_commit) opt.inside_commit(commits);
+      });
+    }
+  }
 
   AlarmWatch alarms;
   std::size_t events_logged = 0;
-  int commits = 0;
   const hal::Duration end = task.now() + hal::from_seconds(opt.max_time_s);
   std::optional<firmware::Alarm> first_alarm;
   int scans_after_alarm = 0;

@@ -77,7 +77,8 @@ std::map<std::string, std::string> identity_meta(const LogIdentity& id) {
           {"plug", id.plug},
           {"hal", id.hal},
           {"retained_layout", id.retained_layout},
-          {"config_digest", id.config_digest}};
+          {"config_digest", id.config_digest},
+          {"faults", id.faults}};
 }
 
 std::string describe(const std::map<std::string, std::string>& m) {
@@ -85,8 +86,9 @@ std::string describe(const std::map<std::string, std::string>& m) {
     auto it = m.find(k);
     return it == m.end() ? std::string("?") : it->second;
   };
+  const std::string faults = get("faults");
   return get("trays") + " tray(s) of " + get("tray_cells") + " cells, seed " + get("seed") + ", plug " + get("plug") +
-         " on " + get("hal");
+         " on " + get("hal") + (faults.empty() || faults == "?" ? "" : ", faults " + faults);
 }
 
 sqlite3* open_db(const std::string& path, int flags) {
@@ -207,6 +209,16 @@ std::vector<Segment> ProductionLog::segments() const {
   while (q.step(path_))
     out.push_back({static_cast<int>(q.integer(0)), q.text(1) == "warm", static_cast<std::uint64_t>(q.integer(2)),
                    q.text(3)});
+  return out;
+}
+
+std::vector<AlarmRecord> ProductionLog::open_alarms() const {
+  std::vector<AlarmRecord> out;
+  Stmt q(db_,
+         "SELECT name, text, event FROM alarms a WHERE seq = (SELECT MAX(seq) FROM alarms b WHERE b.name = a.name) "
+         "AND event != 'clear' ORDER BY (SELECT MIN(seq) FROM alarms c WHERE c.name = a.name)",
+         path_);
+  while (q.step(path_)) out.push_back({q.text(0), "clear", q.text(1), 0.0});
   return out;
 }
 

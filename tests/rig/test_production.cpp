@@ -6,6 +6,7 @@
 #include <sqlite3.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -213,4 +214,43 @@ TEST_CASE("a cold start clears the retained data and the log", "[production]") {
   CHECK(log.segments.size() == 1);
   check_whole(log);
   for (const auto& s : log.seedlings) CHECK(s.row_end == "done");
+}
+
+TEST_CASE("alarms are logged as raised and cleared; a restart clears what was still raised", "[production]") {
+  // The horizontal drive jams 20 s in: H_LOST_STEPS (or a move timeout) stops the run.
+  const fs::path f = fresh_file("alarm.db");
+  auto o = options(f);
+  o.world.faults = {"horizontal:jammed@20"};
+  const auto first = rig::run_production(test::config(), o);
+  REQUIRE(first.alarm);
+  const std::string name = first.alarm->substr(0, first.alarm->find(':'));
+  rig::LogContents log = rig::read_production_log(f.string());
+  REQUIRE_FALSE(log.alarms.empty());
+  CHECK(log.alarms.front().name == name);
+  CHECK(log.alarms.front().event == "raise");
+  CHECK(log.alarms.front().time_s >= 20.0);
+
+  // The same world must be named again. An alarm still raised when the controller died (here
+  // put in by hand: E-stop pressed) is cleared by the restart; the jammed drive (the
+  // world's fault) then stops the machine again in its homing.
+  CHECK_THROWS_WITH(rig::run_production(test::config(), options(f)), Catch::Contains("faults horizontal:jammed@20"));
+  sql(f, "INSERT INTO alarms(seq, name, event, text, time_s, segment) SELECT MAX(seq) + 1, 'ESTOP', 'raise', "
+         "'emergency stop', 21.0, 1 FROM alarms");
+  const auto second = rig::run_production(test::config(), o);
+  CHECK(second.warm);
+  REQUIRE(second.alarm);
+  CHECK_THAT(*second.alarm, Catch::Contains("HORIZONTAL_HOME_TIMEOUT"));
+  log = rig::read_production_log(f.string());
+  std::map<std::string, std::string> last;  // each alarm's last event
+  int restart_clears = 0;
+  for (const auto& a : log.alarms) {
+    last[a.name] = a.event;
+    if (a.event == "clear" && a.text.find("cleared by the controller's restart") != std::string::npos) {
+      CHECK(a.name == "ESTOP");
+      ++restart_clears;
+    }
+  }
+  CHECK(restart_clears == 1);
+  CHECK(last["ESTOP"] == "clear");
+  CHECK(last[name] == "clear");  // the program clears a supervision alarm as it stops
 }

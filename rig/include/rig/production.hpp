@@ -31,7 +31,7 @@ namespace rowfeed::rig {
 struct ProductionOptions {
   std::string log_path;
   bool cold = false;        ///< start anew: clear the file's retained data and log
-  WorldChoice world;        ///< tray_cells, trays, seed, plug (faults: refused)
+  WorldChoice world;        ///< tray_cells, trays, seed, plug, faults (a warm start must name the same)
   BackendChoice backend;    ///< sim, or modbus against `plant-server --lockstep`
   std::string recipe_file;  ///< cold start only (empty: config/recipes/tray<N>.json)
   double max_time_s = 3600.0;  ///< simulated seconds this controller runs before giving up

@@ -46,6 +46,7 @@ struct LogIdentity {
   std::string plug, hal;
   std::string retained_layout;  ///< firmware::RetainArea::layout()
   std::string config_digest;    ///< the configuration folder's files (sim: the world replays from them)
+  std::string faults;           ///< the plant faults injected, in order, ';'-separated
 };
 
 /// One seedling's record: the cell and what became of it.
@@ -94,6 +95,8 @@ class ProductionLog {
   /// The last commit, empty for a file with no controller start yet.
   std::optional<RetainedCommit> retained() const;
   std::vector<Segment> segments() const;
+  /// Alarms whose last record is not a clear (name and text), in the order first raised.
+  std::vector<AlarmRecord> open_alarms() const;
 
   /// A controller starts: its segment and, as the retained state, `at` (one transaction).
   int begin_segment(bool warm, const RetainedCommit& at);
