@@ -404,10 +404,12 @@ bool SimBackend::reference_of(const Axis& a) const {
 
 void SimBackend::read(Duration /*now*/, Duration /*period*/) {
   if (!configured_ || status_.state == State::error) return;
+  if (observer_) observer_->enter(SimPhase::read);
   const plant::Sensors& sens = world_.machine().state().sensors;
   for (auto& i : inputs_) i->latched = i->hold ? *i->hold : read_source(i->source);
   for (auto& i : analog_inputs_) i->latched = i->hold ? *i->hold : sens.*(i->field);
   for (auto& a : axes_) a->latched = a->gen.status();
+  if (observer_) observer_->enter(SimPhase::outside);
 }
 
 void SimBackend::deliver_outputs(bool safe) {
@@ -424,13 +426,21 @@ void SimBackend::deliver_outputs(bool safe) {
 
 void SimBackend::write(Duration now, Duration period) {
   if (!configured_) return;
+  if (observer_) observer_->enter(SimPhase::write);
   const bool active = status_.state == State::active;
   deliver_outputs(!active);
   for (auto& a : axes_) {
     if (active) a->apply(t_);
     else a->queue.clear();
   }
-  if (period <= Duration::zero()) return;
+  if (period > Duration::zero()) {
+    if (observer_) advance_observed(now, period);
+    else advance(now, period);
+  }
+  if (observer_) observer_->enter(SimPhase::outside);
+}
+
+void SimBackend::advance(Duration now, Duration period) {
   const Duration end = std::max(t_, now) + period;
   while (t_ < end) {
     const Duration dt = std::min(substep_, end - t_);
@@ -438,6 +448,26 @@ void SimBackend::write(Duration now, Duration period) {
     for (auto& a : axes_) cmd_.*(a->steps) = a->gen.advance_to(t_);
     world_.step(to_seconds(dt), cmd_);
     ++substeps_;
+    for (auto& a : axes_)
+      if (a->gen.seeking()) a->gen.reference(t_, reference_of(*a));
+  }
+}
+
+// advance() with the observer told of every part (kept apart so that the plain loop has no
+// calls in it).
+void SimBackend::advance_observed(Duration now, Duration period) {
+  const Duration end = std::max(t_, now) + period;
+  while (t_ < end) {
+    const Duration dt = std::min(substep_, end - t_);
+    t_ += dt;
+    observer_->enter(SimPhase::pulses);
+    for (auto& a : axes_) cmd_.*(a->steps) = a->gen.advance_to(t_);
+    observer_->enter(SimPhase::machine);
+    world_.machine().step(to_seconds(dt), cmd_);
+    observer_->enter(SimPhase::scoring);
+    world_.observe(to_seconds(dt));
+    ++substeps_;
+    observer_->enter(SimPhase::pulses);
     for (auto& a : axes_)
       if (a->gen.seeking()) a->gen.reference(t_, reference_of(*a));
   }

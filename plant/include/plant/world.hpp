@@ -46,6 +46,8 @@ class World {
     handling_.observe(machine_, dt_s);
     return s;
   }
+  /// The second half of step(): the seedlings follow the machine's last sub-step.
+  void observe(double dt_s) { handling_.observe(machine_, dt_s); }
 
   Machine& machine() { return machine_; }
   const Machine& machine() const { return machine_; }

@@ -1,9 +1,12 @@
 // `rowfeed bench …`: performance figures. Benchmarks measure wall time here, in tools/,
 // and nowhere else; the firmware and the plant only ever see simulated time.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <vector>
+
+#include "hal/sim/sim_backend.hpp"
 
 #include "tools/cli/app.hpp"
 #include "cmd_dem.hpp"
@@ -18,7 +21,116 @@ namespace {
 struct BenchOptions {
   CommonOptions common;
   int repeats = 5;
+  bool profile = false;
 };
+
+// Where a scan's wall time goes, by phase: the sim backend and a wrapper around the program
+// say where the scan is, and this adds up the steady clock between their calls.
+enum Part { kFirmwareIo, kProgram, kHalRead, kHalWrite, kPulses, kMachine, kScoring, kParts };
+constexpr std::array<const char*, kParts> kPartNames = {
+    "firmware: binding, input filters, process image, task", "firmware: program (step chains, IEC blocks)",
+    "hal sim: read (sensors, axis status)",                   "hal sim: write (outputs, axis commands)",
+    "hal sim: pulse generators, reference",                   "plant: machine sub-steps",
+    "plant: seedlings and scoring"};
+
+class PhaseClock final : public hal::sim::SimPhaseObserver {
+ public:
+  using Clock = std::chrono::steady_clock;
+  void enter(hal::sim::SimPhase p) override {
+    using P = hal::sim::SimPhase;
+    switch (p) {
+      case P::outside: to(kFirmwareIo); break;
+      case P::read: to(kHalRead); break;
+      case P::write: to(kHalWrite); break;
+      case P::pulses: to(kPulses); break;
+      case P::machine: to(kMachine); break;
+      case P::scoring: to(kScoring); break;
+    }
+  }
+  void to(Part p) {
+    const Clock::time_point now = Clock::now();
+    ns_[part_] += std::chrono::duration<double, std::nano>(now - last_).count();
+    ++calls_[part_];
+    part_ = p;
+    last_ = now;
+  }
+  void start() { last_ = Clock::now(); part_ = kFirmwareIo; }
+  // The clock's own cost, charged to the part each reading ends.
+  std::array<double, kParts> net_ns(double per_call_ns) const {
+    std::array<double, kParts> out{};
+    for (int i = 0; i < kParts; ++i) out[i] = std::max(0.0, ns_[i] - per_call_ns * calls_[i]);
+    return out;
+  }
+  std::uint64_t readings() const {
+    std::uint64_t n = 0;
+    for (auto c : calls_) n += c;
+    return n;
+  }
+
+ private:
+  std::array<double, kParts> ns_{};
+  std::array<std::uint64_t, kParts> calls_{};
+  Part part_ = kFirmwareIo;
+  Clock::time_point last_{};
+};
+
+class TimedProgram final : public firmware::Program {
+ public:
+  TimedProgram(firmware::Program& inner, PhaseClock& clock) : inner_(inner), clock_(clock) {}
+  void update(hal::Duration now, hal::Duration period) override {
+    clock_.to(kProgram);
+    inner_.update(now, period);
+    clock_.to(kFirmwareIo);
+  }
+  void on_fault(hal::Duration now) override { inner_.on_fault(now); }
+
+ private:
+  firmware::Program& inner_;
+  PhaseClock& clock_;
+};
+
+double clock_reading_ns() {
+  constexpr int n = 200000;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point t{};
+  for (int i = 0; i < n; ++i) t = std::chrono::steady_clock::now();
+  return std::chrono::duration<double, std::nano>(t - t0).count() / n;
+}
+
+// One homing run with the phase clock in it; the breakdown per simulated millisecond.
+void profile_scan(const rig::ConfigFolder& config) {
+  rig::Rig rig(config, rig::WorldChoice{});
+  sequences::HomingProgram program(sequences::HomingPlan::feeder_default(), rig.image(), rig.io(), rig.alarms());
+  PhaseClock clock;
+  TimedProgram timed(program, clock);
+  rig.sim()->set_phase_observer(&clock);
+  firmware::CyclicTask task = rig.make_task(timed);
+  const double per_reading_ns = clock_reading_ns();
+  clock.start();
+  const auto t0 = std::chrono::steady_clock::now();
+  task.run_until([&] { return program.homed() || rig.alarms().any_active(); }, std::chrono::seconds(60));
+  clock.to(kFirmwareIo);
+  const double wall_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+  rig.sim()->set_phase_observer(nullptr);
+  const double sim_ms = hal::to_seconds(task.now()) * 1e3;
+  const auto net = clock.net_ns(per_reading_ns);
+  double total = 0;
+  for (double v : net) total += v;
+  std::printf("profile of one homing run (%.0f ms simulated, %llu scans, %llu plant sub-steps), wall time by phase\n",
+              sim_ms, static_cast<unsigned long long>(task.stats().scans),
+              static_cast<unsigned long long>(rig.sim()->substeps()));
+  std::printf("(%llu clock readings of %.1f ns each taken out; %.0f ns per simulated ms with them)\n",
+              static_cast<unsigned long long>(clock.readings()), per_reading_ns, wall_ns / sim_ms);
+  std::printf("%-56s %12s %8s\n", "phase", "ns/sim ms", "share");
+  for (int i = 0; i < kParts; ++i)
+    std::printf("%-56s %12.1f %7.1f%%\n", kPartNames[static_cast<std::size_t>(i)], net[static_cast<std::size_t>(i)] / sim_ms,
+                total > 0 ? 100.0 * net[static_cast<std::size_t>(i)] / total : 0.0);
+  std::printf("%-56s %12.1f %7.1f%%\n", "total", total / sim_ms, 100.0);
+  std::printf("profile_ns_per_sim_ms=%.1f", total / sim_ms);
+  const char* keys[kParts] = {"firmware_io", "program", "hal_read", "hal_write", "pulses", "machine", "scoring"};
+  for (int i = 0; i < kParts; ++i) std::printf(" %s=%.1f", keys[i], net[static_cast<std::size_t>(i)] / sim_ms);
+  std::printf("\n");
+}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -31,6 +143,7 @@ void bench_scan(const BenchOptions& o) {
   double sim_s = 0;
   std::uint64_t scans = 0;
   const rig::ConfigFolder config = config_folder(o.common);
+  if (o.profile) profile_scan(config);
   for (int r = 0; r < o.repeats; ++r) {
     rig::Rig rig(config, rig::WorldChoice{});
     sequences::HomingProgram program(sequences::HomingPlan::feeder_default(), rig.image(), rig.io(), rig.alarms());
@@ -95,6 +208,8 @@ void register_bench(CLI::App& app) {
   scan->add_option("--repeats", o->repeats, "runs; the median is reported")
       ->check(integer_in(1, 100))
       ->capture_default_str();
+  scan->add_flag("--profile", o->profile,
+                 "first one run with the wall time split by phase (firmware, HAL, plant, scoring)");
   scan->callback([o] {
     apply_log_level(o->common.log_level);
     bench_scan(*o);

@@ -58,6 +58,22 @@ struct SignalNames {
 
 class SimBackdoor;
 
+/// The parts of a scan the sim backend does, for a profiler outside the simulation (`rowfeed
+/// bench scan --profile`): the backend tells it where it is and never reads a clock itself.
+enum class SimPhase {
+  outside,  ///< back to the caller (the firmware)
+  read,     ///< latching the sensors and the axis status
+  write,    ///< delivering the outputs and the queued axis commands
+  pulses,   ///< the pulse generators and the reference switch, per sub-step
+  machine,  ///< plant::Machine sub-steps
+  scoring,  ///< plant::SeedlingHandling following the seedlings
+};
+class SimPhaseObserver {
+ public:
+  virtual ~SimPhaseObserver() = default;
+  virtual void enter(SimPhase phase) = 0;
+};
+
 class SimBackend : public hal::Backend {
  public:
   /// `sim_config`: the map above. `world`: the simulated machine with its seedlings, which
@@ -99,6 +115,8 @@ class SimBackend : public hal::Backend {
   Duration substep() const { return substep_; }
   /// Sub-steps run since construction.
   std::uint64_t substeps() const { return substeps_; }
+  /// nullptr (the default): no calls.
+  void set_phase_observer(SimPhaseObserver* observer) { observer_ = observer; }
   /// The pulse generator behind a configured axis (nullptr if none): for tools and tests.
   const PulseGenerator* generator(std::string_view axis) const;
 
@@ -126,6 +144,8 @@ class SimBackend : public hal::Backend {
   bool read_source(const Source& s) const;
   bool reference_of(const Axis& a) const;
   void deliver_outputs(bool safe);
+  void advance(Duration now, Duration period);
+  void advance_observed(Duration now, Duration period);
   void stop_axes();
   // Backdoor operations (throw ConfigError on an unknown name).
   InputPoint& input_point(std::string_view symbol) const;
@@ -148,6 +168,7 @@ class SimBackend : public hal::Backend {
   Duration t_{0};
   std::uint64_t substeps_ = 0;
   double max_pulse_rate_hz_ = 100000.0;
+  SimPhaseObserver* observer_ = nullptr;
 
   std::vector<std::unique_ptr<InputPoint>> inputs_;
   std::vector<std::unique_ptr<AnalogInputPoint>> analog_inputs_;
