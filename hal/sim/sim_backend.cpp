@@ -442,6 +442,20 @@ void SimBackend::write(Duration now, Duration period) {
 
 void SimBackend::advance(Duration now, Duration period) {
   const Duration end = std::max(t_, now) + period;
+  // Nothing moving and nothing commanded to move: the scan's sub-steps would only move the
+  // clocks, so they are run as one batch (whole sub-steps only).
+  const bool pulses_still = std::all_of(axes_.begin(), axes_.end(), [](const auto& a) { return a->gen.idle(); });
+  if (pulses_still && (end - t_) % substep_ == Duration::zero()) {
+    for (auto& a : axes_) cmd_.*(a->steps) = a->gen.advance_to(t_);
+    if (world_.quiescent(cmd_)) {
+      const auto n = static_cast<int>((end - t_) / substep_);
+      world_.idle(to_seconds(substep_), n);
+      t_ = end;
+      substeps_ += static_cast<std::uint64_t>(n);
+      for (auto& a : axes_) a->gen.advance_to(t_);
+      return;
+    }
+  }
   while (t_ < end) {
     const Duration dt = std::min(substep_, end - t_);
     t_ += dt;

@@ -68,9 +68,14 @@ DriveAxis::DriveAxis(Params p, double initial_mm)
 void DriveAxis::set_travel(double min_mm, double max_mm) {
   p_.belt.min_mm = min_mm;
   p_.belt.max_mm = std::max(max_mm, min_mm);
+  resting_ = false;
 }
 
 const DriveAxisState& DriveAxis::step(double dt_s, const DriveAxisInputs& in) {
+  if (resting_ && same_inputs(in)) return state_;
+  const bool same = same_inputs(in);
+  last_in_ = in;
+  resting_ = false;
   const BeltAxisParams& b = p_.belt;
   const double r = b.pulley_radius_m();
   const bool faulted = fault_.active(t_s_);
@@ -89,6 +94,7 @@ const DriveAxisState& DriveAxis::step(double dt_s, const DriveAxisInputs& in) {
   const StepperState& m = motor_.step(dt_s, mi);
 
   const bool held = (faulted && fault_.kind == FaultKind::jammed) || (!in.enabled && b.brake_when_disabled);
+  bool stuck = held;
   if (held) {
     v_m_s_ = 0.0;
   } else {
@@ -96,7 +102,7 @@ const DriveAxisState& DriveAxis::step(double dt_s, const DriveAxisInputs& in) {
     const double drive = force_n + in.external_force_n + mass * kG * b.gravity_fraction;
     const double resist = b.coulomb_friction_n + b.load_force_n;
     if (v_m_s_ == 0.0 && std::abs(drive) <= resist) {
-      // sticking
+      stuck = true;
     } else {
       const double dir = v_m_s_ != 0.0 ? (v_m_s_ > 0.0 ? 1.0 : -1.0) : (drive > 0.0 ? 1.0 : -1.0);
       const double acc = (drive - dir * resist - b.viscous_friction_n_s_per_m * v_m_s_) / mass;
@@ -126,6 +132,17 @@ const DriveAxisState& DriveAxis::step(double dt_s, const DriveAxisInputs& in) {
   state_.at_hard_stop = stop;
   state_.belt_force_n = force_n;
   state_.motor = m;
+  // A fault may start later (its time is not watched at rest); a stuck carriage with the rotor
+  // still at its equilibrium stays there exactly as long as nothing changes.
+  if (rest_shortcut_ && same && fault_.kind == FaultKind::none && stuck &&
+      std::abs(m.speed_rad_s) < kRestSpeed_rad_s &&
+      std::abs(motor_.filtered_command_speed_rad_s()) < kRestSpeed_rad_s &&
+      std::abs(m.motor_torque_n_m - mi.load_torque_n_m - p_.motor.bearing_damping_n_m_s * m.speed_rad_s) <
+          kRestTorque_n_m) {
+    motor_.settle();
+    state_.motor.speed_rad_s = 0.0;
+    resting_ = true;
+  }
   return state_;
 }
 

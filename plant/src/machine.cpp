@@ -156,7 +156,30 @@ Machine::Machine(Params p, int tray_cells, int trays_in_magazine, std::uint64_t 
   spread_open_.reset(0.0, spread_.state().travel_mm);
   tray_present_.reset(0.0, state_.tray.present_gap_mm);
   tray_indexed_.reset(0.0, state_.tray.stop_gap_mm);
+  horizontal_.set_rest_shortcut(p_.rest_shortcut);
+  vertical_.set_rest_shortcut(p_.rest_shortcut);
+  spread_.drive().set_rest_shortcut(p_.rest_shortcut);
   step(0.0, MachineCommands{});
+}
+
+bool Machine::quiescent(const MachineCommands& cmd) const {
+  if (!p_.rest_shortcut || p_.pot_noise_mm > 0.0 || pot_fault_.kind != FaultKind::none) return false;
+  if (!horizontal_.resting_for({cmd.horizontal_steps, cmd.drives_enabled, 0.0}) ||
+      !vertical_.resting_for({cmd.vertical_steps, cmd.drives_enabled, 0.0}) ||
+      !spread_.drive().resting_for({cmd.spread_steps, cmd.drives_enabled, 0.0}))
+    return false;
+  PushRodInputs ri;
+  ri.extend = cmd.rod_extend;
+  ri.retract = cmd.rod_retract;
+  if (!rod_.still(ri) || !changer_.still(cmd.tray_advance)) return false;
+  for (const Switch* s : {&h_home_, &h_end_, &v_home_, &v_low_, &rod_retracted_, &rod_extended_, &spread_gathered_,
+                          &spread_open_, &tray_present_, &tray_indexed_})
+    if (!s->settled()) return false;
+  return true;
+}
+
+void Machine::idle(double dt_s, int n) {
+  for (int i = 0; i < n; ++i) state_.t_s += dt_s;
 }
 
 void Machine::update_claw_pose() {
@@ -180,11 +203,16 @@ const MachineState& Machine::step(double dt_s, const MachineCommands& cmd) {
   changer_.set_time(t);
 
   if (dt_s > 0.0) {
-    state_.horizontal = horizontal_.step(dt_s, {cmd.horizontal_steps, cmd.drives_enabled, 0.0});
-    state_.vertical = vertical_.step(dt_s, {cmd.vertical_steps, cmd.drives_enabled, 0.0});
-    const SpreadState& sp = spread_.step(dt_s, {cmd.spread_steps, cmd.drives_enabled});
-    state_.spread = sp.drive;
-    std::copy(sp.claw_lateral_mm.begin(), sp.claw_lateral_mm.end(), state_.claw_lateral_mm.begin());
+    // An axis at rest returns its state unchanged: nothing to copy.
+    const DriveAxisInputs h{cmd.horizontal_steps, cmd.drives_enabled, 0.0};
+    if (!horizontal_.resting_for(h)) state_.horizontal = horizontal_.step(dt_s, h);
+    const DriveAxisInputs v{cmd.vertical_steps, cmd.drives_enabled, 0.0};
+    if (!vertical_.resting_for(v)) state_.vertical = vertical_.step(dt_s, v);
+    if (!spread_.drive().resting_for({cmd.spread_steps, cmd.drives_enabled, 0.0})) {
+      const SpreadState& sp = spread_.step(dt_s, {cmd.spread_steps, cmd.drives_enabled});
+      state_.spread = sp.drive;
+      std::copy(sp.claw_lateral_mm.begin(), sp.claw_lateral_mm.end(), state_.claw_lateral_mm.begin());
+    }
     PushRodInputs ri;
     ri.extend = cmd.rod_extend;
     ri.retract = cmd.rod_retract;

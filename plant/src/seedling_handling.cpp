@@ -215,7 +215,8 @@ void SeedlingHandling::carry(const Machine& m, double dt_s) {
   const double l_mm = drop_.swing_length_mm;
   const double ax = (st.horizontal.speed_mm_s - arm_speed_prev_mm_s_) / dt_s;
   const double ml = drop_.plug_mass_g * 1e-3 * l_mm * 1e-3;  // kg m
-  std::vector<double> leaf_force_n(claws_.size(), 0.0);
+  std::vector<double>& leaf_force_n = leaf_force_n_;
+  leaf_force_n.assign(claws_.size(), 0.0);  // sized once per claw count: no allocation here
   for (std::size_t i = 0; i + 1 < claws_.size(); ++i) {
     Claw& a = claws_[i];
     Claw& b = claws_[i + 1];

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "common/json_reader.hpp"
+#include "plant/sin_cos.hpp"
 
 namespace rowfeed::plant {
 
@@ -32,25 +33,28 @@ StepperParams StepperParams::from_json(const nlohmann::json& j, const std::strin
   return p;
 }
 
-Stepper::Stepper(Params p) : p_(p) {}
+Stepper::Stepper(Params p)
+    : p_(p),
+      microstep_rad_(2.0 * std::numbers::pi / p_.microsteps_per_rev()),
+      corner_rad_s_(p_.corner_speed_rpm * 2.0 * std::numbers::pi / 60.0) {}
 
-double Stepper::microstep_angle_rad() const {
-  return 2.0 * std::numbers::pi / p_.microsteps_per_rev();
-}
+double Stepper::microstep_angle_rad() const { return microstep_rad_; }
 
 double Stepper::pullout_torque_n_m(double speed_rad_s) const {
-  const double corner = p_.corner_speed_rpm * 2.0 * std::numbers::pi / 60.0;
   const double w = std::abs(speed_rad_s);
-  return w <= corner ? p_.holding_torque_n_m : p_.holding_torque_n_m * corner / w;
+  return w <= corner_rad_s_ ? p_.holding_torque_n_m : p_.holding_torque_n_m * corner_rad_s_ / w;
 }
 
 const StepperState& Stepper::step(double dt_s, const StepperInputs& in) {
   constexpr double two_pi = 2.0 * std::numbers::pi;
+  constexpr double per_two_pi = 1.0 / two_pi;
   const std::int64_t delta = in.commanded_microsteps - last_cmd_;
   last_cmd_ = in.commanded_microsteps;
   driver_microsteps_ += static_cast<double>(delta) * pulse_fraction_;
-  // The driver's phase counter holds whole microsteps ("slow": it follows a fraction of them).
-  const double cmd_angle = std::round(driver_microsteps_) * microstep_angle_rad();
+  // The driver's phase counter holds whole microsteps ("slow": it follows a fraction of them;
+  // otherwise the count is whole already).
+  const double driver_whole = pulse_fraction_ == 1.0 ? driver_microsteps_ : std::round(driver_microsteps_);
+  const double cmd_angle = driver_whole * microstep_rad_;
   const double raw_speed = (cmd_angle - last_cmd_angle_rad_) / dt_s;
   last_cmd_angle_rad_ = cmd_angle;
   cmd_speed_filt_rad_s_ += (raw_speed - cmd_speed_filt_rad_s_) * std::min(1.0, dt_s / p_.command_filter_s);
@@ -59,13 +63,14 @@ const StepperState& Stepper::step(double dt_s, const StepperInputs& in) {
   const double w = state_.speed_rad_s;
   // Load angle reduced to (-pi, pi] first: cheap and exact trig even for a rotor far behind.
   const double raw_el = teeth * (cmd_angle - state_.angle_rad);
-  const double load_el = raw_el - two_pi * std::nearbyint(raw_el / two_pi);
+  const double load_el = raw_el - two_pi * std::nearbyint(raw_el * per_two_pi);
   double torque = 0.0;
   const double tp = pullout_torque_n_m(w);
   if (in.enabled) {
     // Field torque plus the driver's damping of the rotor against the field; the cos factor
     // makes the damping vanish on average while the rotor slips (no net drag from it).
-    torque = tp * std::sin(load_el) + p_.electrical_damping_n_m_s * (cmd_speed_filt_rad_s_ - w) * std::cos(load_el);
+    const detail::SinCos sc = detail::sin_cos(load_el);
+    torque = tp * sc.sin + p_.electrical_damping_n_m_s * (cmd_speed_filt_rad_s_ - w) * sc.cos;
   } else if (p_.detent_torque_n_m > 0.0) {
     torque = -p_.detent_torque_n_m * std::sin(4.0 * teeth * state_.angle_rad);
   }
@@ -75,7 +80,7 @@ const StepperState& Stepper::step(double dt_s, const StepperInputs& in) {
   state_.angle_rad += state_.speed_rad_s * dt_s;
 
   const double after = teeth * (cmd_angle - state_.angle_rad);
-  const double slips = std::nearbyint(after / two_pi);
+  const double slips = std::nearbyint(after * per_two_pi);
   state_.commanded_angle_rad = cmd_angle;
   state_.load_angle_el_rad = after - two_pi * slips;
   state_.motor_torque_n_m = torque;
@@ -83,8 +88,9 @@ const StepperState& Stepper::step(double dt_s, const StepperInputs& in) {
   state_.enabled = in.enabled;
   // Full steps the rotor is away from where the PLC's count says: whole slips of the field
   // (4 full steps each) plus any pulses the driver did not follow.
-  const double unfollowed = static_cast<double>(in.commanded_microsteps) - std::round(driver_microsteps_);
-  state_.lost_steps = 4 * static_cast<std::int64_t>(slips) + std::llround(unfollowed / p_.microsteps);
+  const double unfollowed = static_cast<double>(in.commanded_microsteps) - driver_whole;
+  state_.lost_steps =
+      4 * static_cast<std::int64_t>(slips) + (unfollowed == 0.0 ? 0 : std::llround(unfollowed / p_.microsteps));
   return state_;
 }
 

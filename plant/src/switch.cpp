@@ -48,9 +48,10 @@ void Switch::reset(double t_s, double position_mm) {
   actuated_ = p_.closes == Params::Closes::at_or_below ? position_mm <= p_.actuation_mm
                                                        : position_mm >= p_.actuation_mm;
   toggles_left_ = 0;
+  last_position_mm_ = position_mm;
   contact_ = electrical(actuated_);
   signal_ = contact_;
-  if (fault_.active(t_s)) step(t_s, position_mm);
+  if (fault_.active(t_s)) update(t_s, position_mm);
 }
 
 void Switch::start_bounce(double t_s) {
@@ -61,8 +62,9 @@ void Switch::start_bounce(double t_s) {
   next_toggle_ = 0;
 }
 
-bool Switch::step(double t_s, double position_mm) {
+bool Switch::update(double t_s, double position_mm) {
   t_s_ = t_s;
+  last_position_mm_ = position_mm;
   bool was = actuated_;
   if (p_.closes == Params::Closes::at_or_below) {
     if (!actuated_ && position_mm <= p_.actuation_mm) actuated_ = true;

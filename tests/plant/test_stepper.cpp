@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -96,4 +97,21 @@ TEST_CASE("slow drive follows 30 % of the pulses and counts the rest as lost", "
   const auto& s = run(m, 0.2, in);
   CHECK(s.angle_rad == Approx(0.3 * 2.0 * kPi).margin(kFullStepRad / 8.0));
   CHECK(s.lost_steps == 140);  // 200 - 60 full steps
+}
+
+#include "plant/sin_cos.hpp"
+
+TEST_CASE("the stepper's inline sin and cos agree with libm's", "[stepper]") {
+  double worst = 0.0;
+  for (int i = -200000; i <= 200000; ++i) {
+    const double x = i * (3.2 / 200000.0);  // the load angle's range, (-pi, pi], and a little past it
+    const auto sc = rowfeed::plant::detail::sin_cos(x);
+    worst = std::max({worst, std::abs(sc.sin - std::sin(x)), std::abs(sc.cos - std::cos(x))});
+  }
+  CHECK(worst <= 1e-15);
+  for (double x : {0.0, 1e-300, -1e-8, 100.0, -2345.6}) {
+    const auto sc = rowfeed::plant::detail::sin_cos(x);
+    CHECK(sc.sin == Approx(std::sin(x)).margin(1e-14));
+    CHECK(sc.cos == Approx(std::cos(x)).margin(1e-14));
+  }
 }

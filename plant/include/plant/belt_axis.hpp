@@ -69,11 +69,24 @@ class DriveAxis {
   const Params& params() const { return p_; }
   double steps_per_mm() const { return steps_per_mm_; }
   /// jammed: the carriage is held where it is; slow: the drive follows 30 % of the pulses.
-  void set_fault(ActiveFault f) { fault_ = f; }
+  void set_fault(ActiveFault f) {
+    fault_ = f;
+    resting_ = false;
+  }
   /// Simulated time used to activate the fault (the Machine sets it each sub-step).
   void set_time(double t_s) { t_s_ = t_s; }
   /// Change the hard stops (spread: depends on the tray's claw count).
   void set_travel(double min_mm, double max_mm);
+  /// At rest: the carriage stuck (or held) and the rotor within kRestSpeed / kRestTorque of its
+  /// equilibrium, with the same inputs since; step() then returns the state unchanged until
+  /// an input or the fault changes. false: every step integrates (the fine reference).
+  void set_rest_shortcut(bool on) { rest_shortcut_ = on; resting_ = resting_ && on; }
+  bool resting() const { return resting_; }
+  /// step(dt, in) would return the state unchanged.
+  bool resting_for(const DriveAxisInputs& in) const { return resting_ && same_inputs(in); }
+  /// Rotor speed below which, with the net torque below kRestTorque, the axis counts as at rest.
+  static constexpr double kRestSpeed_rad_s = 1e-4;
+  static constexpr double kRestTorque_n_m = 1e-4;
 
  private:
   Params p_;
@@ -82,8 +95,15 @@ class DriveAxis {
   double steps_per_mm_;
   double initial_mm_;
   double x_m_ = 0.0, v_m_s_ = 0.0;  // carriage
+  bool same_inputs(const DriveAxisInputs& in) const {
+    return in.commanded_microsteps == last_in_.commanded_microsteps && in.enabled == last_in_.enabled &&
+           in.external_force_n == last_in_.external_force_n;
+  }
   ActiveFault fault_;
   double t_s_ = 0.0;
+  bool rest_shortcut_ = true;
+  bool resting_ = false;
+  DriveAxisInputs last_in_;
 };
 
 }  // namespace rowfeed::plant

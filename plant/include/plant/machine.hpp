@@ -58,6 +58,9 @@ struct MachineParams {
   double first_row_x_mm = 150.0;       ///< horizontal position of tray row 0's centre (assumption)
   double raised_tip_height_mm = 60.0;  ///< retracted tips above the tray top with the arm raised
   double pot_noise_mm = 0.0;           ///< +/- uniform noise on rod_pot_mm (seeded)
+  /// Axes at rest are held instead of integrated (DriveAxis::resting); false: every sub-step
+  /// integrates every axis (the fine-step reference of the tests).
+  bool rest_shortcut = true;
   // Sensors. Positions in each one's own coordinate: h_* on horizontal mm, v_* on vertical mm,
   // rod_* on rod mm, spread_gathered on spread travel, spread_open measured back from the full
   // travel of the tray in use (actuation_mm = 1 -> closes at travel >= max - 1),
@@ -85,6 +88,11 @@ class Machine {
 
   /// One sub-step (dt_s ~ 1e-4). No allocation.
   const MachineState& step(double dt_s, const MachineCommands& cmd);
+  /// step(dt, cmd) would change nothing but the clock: every axis at rest with the same
+  /// commands, the rod and the conveyor still, no switch bouncing, no fault, no pot noise.
+  bool quiescent(const MachineCommands& cmd) const;
+  /// n sub-steps of dt_s while quiescent(cmd): only the clock moves (as n step() calls would move it).
+  void idle(double dt_s, int n);
   const MachineState& state() const { return state_; }
 
   /// Target must be one of list_faults() with a matching kind; else ConfigError.

@@ -43,6 +43,12 @@ class PushRod {
   const Params& params() const { return p_; }
   void set_fault(ActiveFault f) { fault_ = f; }
   void set_time(double t_s) { t_s_ = t_s; }
+  /// step(dt, in) would change nothing: the rod stands, the inputs leave it unpowered, no fault.
+  bool still(const PushRodInputs& in) const {
+    const bool ext = in.extend && !in.retract && !state_.at_extended_end;
+    const bool ret = in.retract && !in.extend && !state_.at_retracted_end;
+    return state_.speed_mm_s == 0.0 && !ext && !ret && !state_.motor_on && fault_.kind == FaultKind::none;
+  }
 
  private:
   Params p_;

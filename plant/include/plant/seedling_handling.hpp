@@ -77,6 +77,12 @@ class SeedlingHandling {
       : model_(model), population_(population), run_seed_(run_seed), drop_(drop) {}
   /// Call after every Machine::step with the same dt. Fills each new tray with seedlings.
   void observe(Machine& machine, double dt_s);
+  /// No pick and no carry under way: observe() of an unchanged machine changes nothing but the clock.
+  bool idle() const { return phase_ == Phase::idle; }
+  /// n observe() calls of dt_s on a machine that has not changed since the last one.
+  void idle(double dt_s, int n) {
+    for (int i = 0; i < n; ++i) t_s_ += dt_s;
+  }
   /// Cells of trays that have been worked on (every cell of a tray once its first row is picked).
   const std::vector<CellRecord>& cells() const { return cells_; }
   /// Totals over the cells of the rows picked so far.
@@ -123,6 +129,7 @@ class SeedlingHandling {
   int rows_decided_ = 0;
   int drawn_ = 0;  // seedlings present in the trays when they were filled
   int sample_skip_ = 0;
+  std::vector<double> leaf_force_n_;  // carry()'s per-claw leaf forces, kept to spare an allocation a sub-step
 };
 
 }  // namespace rowfeed::plant

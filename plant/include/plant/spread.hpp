@@ -43,6 +43,7 @@ class Spread {
   int claws() const { return claws_; }
   double tray_pitch_mm() const { return tray_pitch_mm_; }
   DriveAxis& drive() { return drive_; }
+  const DriveAxis& drive() const { return drive_; }
 
  private:
   Params p_;

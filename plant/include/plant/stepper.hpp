@@ -62,6 +62,13 @@ class Stepper {
   double microstep_angle_rad() const;
   /// "slow" fault: the driver advances only `fraction` of each new commanded microstep.
   void set_pulse_fraction(double fraction) { pulse_fraction_ = fraction; }
+  /// Rotor speed and the filtered command speed, rad/s (the two that decay at rest).
+  double filtered_command_speed_rad_s() const { return cmd_speed_filt_rad_s_; }
+  /// Hold the rotor where it is: speed and filtered command speed to 0 (an axis at rest).
+  void settle() {
+    state_.speed_rad_s = 0.0;
+    cmd_speed_filt_rad_s_ = 0.0;
+  }
 
  private:
   Params p_;
@@ -71,6 +78,8 @@ class Stepper {
   double pulse_fraction_ = 1.0;
   double cmd_speed_filt_rad_s_ = 0.0;
   double last_cmd_angle_rad_ = 0.0;
+  double microstep_rad_;  // 2 pi / microsteps per rev
+  double corner_rad_s_;   // corner speed
 };
 
 }  // namespace rowfeed::plant

@@ -3,6 +3,7 @@
 /// hysteresis, deterministic contact bounce, NO/NC wiring and sensor faults.
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 
 #include <nlohmann/json_fwd.hpp>
@@ -41,20 +42,34 @@ class Switch {
   static constexpr int kMaxToggles = 16;
   Switch(Params p, std::uint64_t seed);
   /// Update with the actuating position at simulated time t_s; returns signal().
-  bool step(double t_s, double position_mm);
+  bool step(double t_s, double position_mm) {
+    // Same position, no burst running, no fault to come: nothing can change (the contact
+    // rests in the mechanical state, as the full update would leave it).
+    if (position_mm == last_position_mm_ && settled()) {
+      t_s_ = t_s;
+      return signal_;
+    }
+    return update(t_s, position_mm);
+  }
   /// Mechanical state (hysteresis applied, before bounce, wiring and faults).
   bool actuated() const { return actuated_; }
   /// Contact closed now (bounce applied; NO: closed when actuated).
   bool contact_closed() const { return contact_; }
   /// What the PLC input reads (wiring and faults applied).
   bool signal() const { return signal_; }
+  /// step() with the last position changes nothing: no burst running, no fault set.
+  bool settled() const { return toggles_left_ == 0 && fault_.kind == FaultKind::none; }
   void set_fault(ActiveFault f) { fault_ = f; }
   const Params& params() const { return p_; }
-  void set_actuation_mm(double mm) { p_.actuation_mm = mm; }
+  void set_actuation_mm(double mm) {
+    p_.actuation_mm = mm;
+    last_position_mm_ = std::numeric_limits<double>::quiet_NaN();
+  }
   /// Initialise without bounce (machine start-up).
   void reset(double t_s, double position_mm);
 
  private:
+  bool update(double t_s, double position_mm);
   void start_bounce(double t_s);
   bool electrical(bool contact) const;
   Params p_;
@@ -64,6 +79,7 @@ class Switch {
   std::array<double, kMaxToggles> toggle_at_s_{};
   int toggles_left_ = 0, next_toggle_ = 0;
   double t_s_ = 0.0;
+  double last_position_mm_ = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace rowfeed::plant

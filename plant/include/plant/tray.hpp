@@ -107,6 +107,10 @@ class TrayChanger {
   const Tray& current() const { return current_; }
   void set_fault(ActiveFault f) { fault_ = f; }
   void set_time(double t_s) { t_s_ = t_s; }
+  /// step(dt, advance) would change nothing: the conveyor was and stays off, no fault.
+  bool still(bool advance) const {
+    return !advance && !last_advance_ && !state_.conveyor_running && fault_.kind == FaultKind::none;
+  }
 
  private:
   void update_sensing();

@@ -48,6 +48,15 @@ class World {
   }
   /// The second half of step(): the seedlings follow the machine's last sub-step.
   void observe(double dt_s) { handling_.observe(machine_, dt_s); }
+  /// step(dt, commands) would change nothing but the clock (Machine::quiescent, no pick or carry).
+  bool quiescent(const MachineCommands& commands) const {
+    return handling_.idle() && machine_.quiescent(commands);
+  }
+  /// n sub-steps of dt_s while quiescent(): the clocks move, nothing else.
+  void idle(double dt_s, int n) {
+    machine_.idle(dt_s, n);
+    handling_.idle(dt_s, n);
+  }
 
   Machine& machine() { return machine_; }
   const Machine& machine() const { return machine_; }

@@ -61,6 +61,8 @@ class PulseGenerator {
   /// Pulse rate at the last evaluation, pulses/s, signed.
   double pulse_rate() const { return v_; }
   bool seeking() const { return phase_ == Phase::seek; }
+  /// No profile running: the count stays where it is until the next command.
+  bool idle() const { return phase_ == Phase::idle; }
   /// When the present profile reaches standstill (Duration::max() for a jog; the last
   /// evaluated time when idle).
   Duration motion_end() const;

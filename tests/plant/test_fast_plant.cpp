@@ -1,0 +1,184 @@
+// The plant as the simulation runs it (0.1 ms sub-steps, axes at rest held instead of
+// integrated, quiet scans batched) against a fine-step reference (0.01 ms, every sub-step
+// integrated) over one whole pick-and-drop cycle of the 72-cell machine.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "plant/machine.hpp"
+#include "profile.hpp"
+
+using namespace rowfeed::plant;
+
+namespace {
+
+struct Move {
+  std::int64_t MachineCommands::*axis;
+  double start_s, from_mm, to_mm, speed_mm_s, accel_mm_s2;
+};
+
+// One row as the feeder program runs it at 24/min (speeds reduced where a move is too short
+// to reach the recipe's): to the row, down to the cells, grip, up, back to A while the claws
+// spread, down to the drop, release, gather and rise, then a rest.
+struct Cycle {
+  std::vector<Move> moves;
+  double rod_extend_from_s = 0.56, rod_extend_to_s = 0.80;
+  double rod_retract_from_s = 1.72, rod_retract_to_s = 1.95;
+  double end_s = 2.7;
+  explicit Cycle(double max_spread_mm) {
+    using C = MachineCommands;
+    moves = {{&C::horizontal_steps, 0.02, 0.0, 150.0, 1000.0, 8000.0},
+             {&C::vertical_steps, 0.33, 0.0, 85.0, 800.0, 8000.0},
+             {&C::vertical_steps, 0.84, 85.0, 0.0, 800.0, 8000.0},
+             {&C::horizontal_steps, 1.07, 150.0, 0.0, 1000.0, 8000.0},
+             {&C::spread_steps, 1.07, 0.0, max_spread_mm, 730.0, 4000.0},
+             {&C::vertical_steps, 1.56, 0.0, 30.0, 400.0, 8000.0},
+             {&C::spread_steps, 1.97, max_spread_mm, 0.0, 730.0, 4000.0},
+             {&C::vertical_steps, 1.97, 30.0, 0.0, 400.0, 8000.0}};
+  }
+  MachineCommands at(double t_s, const Machine& m) const {
+    MachineCommands c;
+    c.drives_enabled = true;
+    for (const Move& mv : moves) {
+      if (t_s < mv.start_s) continue;
+      const double per_mm = mv.axis == &MachineCommands::horizontal_steps ? m.params().horizontal_steps_per_mm()
+                            : mv.axis == &MachineCommands::vertical_steps ? m.params().vertical_steps_per_mm()
+                                                                          : m.params().spread_steps_per_mm();
+      const test::Trapezoid tr{mv.to_mm - mv.from_mm, mv.speed_mm_s, mv.accel_mm_s2, mv.start_s, mv.from_mm};
+      c.*(mv.axis) = tr.steps(t_s, per_mm);
+    }
+    c.rod_extend = t_s >= rod_extend_from_s && t_s < rod_extend_to_s;
+    c.rod_retract = t_s >= rod_retract_from_s && t_s < rod_retract_to_s;
+    return c;
+  }
+};
+
+constexpr int kSensors = 10;
+std::array<bool, kSensors> signals(const Sensors& s) {
+  return {s.h_home, s.h_end, s.v_home, s.v_low, s.rod_retracted, s.rod_extended, s.spread_gathered, s.spread_open,
+          s.tray_present, s.tray_indexed};
+}
+
+// The first edge of each contact change: an edge after 3 ms without one (a bounce burst
+// lasts up to 2 ms; its toggles are timed from the first edge by the same draws in both runs).
+struct Edges {
+  std::array<std::vector<double>, kSensors> leading;
+  std::array<double, kSensors> last_edge_s{};
+  std::array<bool, kSensors> before{};
+  int all = 0;
+  void start(const Sensors& s) {
+    before = signals(s);
+    last_edge_s.fill(-1.0);
+  }
+  void see(double t_s, const Sensors& s) {
+    const auto now = signals(s);
+    for (int i = 0; i < kSensors; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      if (now[k] == before[k]) continue;
+      ++all;
+      if (last_edge_s[k] < 0.0 || t_s - last_edge_s[k] > 3e-3) leading[k].push_back(t_s);
+      last_edge_s[k] = t_s;
+      before[k] = now[k];
+    }
+  }
+};
+
+MachineParams params(bool fast) {
+  MachineParams p;
+  p.rest_shortcut = fast;
+  return p;
+}
+
+}  // namespace
+
+struct Worst {
+  double mm[4] = {0, 0, 0, 0};  // horizontal, vertical, spread, rod
+  void see(const MachineState& a, const MachineState& b) {
+    const double err[4] = {a.horizontal.position_mm - b.horizontal.position_mm,
+                           a.vertical.position_mm - b.vertical.position_mm,
+                           a.spread.position_mm - b.spread.position_mm, a.rod.rod_mm - b.rod.rod_mm};
+    for (int i = 0; i < 4; ++i) mm[i] = std::max(mm[i], std::abs(err[i]));
+  }
+};
+
+double worst_edge_s(const Edges& a, const Edges& b) {
+  double worst = 0.0;
+  for (int i = 0; i < kSensors; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    INFO("sensor " << i);
+    REQUIRE(a.leading[s].size() == b.leading[s].size());
+    for (std::size_t e = 0; e < a.leading[s].size(); ++e)
+      worst = std::max(worst, std::abs(a.leading[s][e] - b.leading[s][e]));
+  }
+  return worst;
+}
+
+TEST_CASE("the fast plant follows the fully integrated plant and a fine-step reference through a whole cycle",
+          "[machine][accuracy]") {
+  constexpr double kFast = 1e-4, kFine = 1e-5;
+  // fast: as the simulation runs (0.1 ms, shortcuts); plain: 0.1 ms, every sub-step
+  // integrated (the model before the shortcuts); fine: 0.01 ms, every sub-step integrated.
+  Machine fast(params(true), 72, 1, 7), plain(params(false), 72, 1, 7), fine(params(false), 72, 1, 7);
+  const Cycle cycle(210.0);  // the 72-cell spread's full travel: 5 x (85 - 43) mm
+  Edges fast_edges, plain_edges, fine_edges;
+  fast_edges.start(fast.state().sensors);
+  plain_edges.start(plain.state().sensors);
+  fine_edges.start(fine.state().sensors);
+  Worst vs_plain, vs_fine, plain_vs_fine;
+  int quiet_steps = 0;
+  const int n = static_cast<int>(std::lround(cycle.end_s / kFast));
+  for (int k = 1; k <= n; ++k) {
+    const double t = k * kFast;
+    const MachineCommands c = cycle.at(t, fast);
+    // As the sim backend does: a scan whose sub-steps change nothing runs as a batch.
+    if (fast.quiescent(c)) {
+      fast.idle(kFast, 1);
+      ++quiet_steps;
+    } else {
+      fast.step(kFast, c);
+    }
+    plain.step(kFast, c);
+    fast_edges.see(t, fast.state().sensors);
+    plain_edges.see(t, plain.state().sensors);
+    for (int j = 1; j <= 10; ++j) {
+      const double tf = (k - 1) * kFast + j * kFine;
+      fine.step(kFine, cycle.at(tf, fine));
+      fine_edges.see(tf, fine.state().sensors);
+    }
+    vs_plain.see(fast.state(), plain.state());
+    vs_fine.see(fast.state(), fine.state());
+    plain_vs_fine.see(plain.state(), fine.state());
+  }
+  auto line = [](const Worst& w) {
+    return "horizontal " + std::to_string(w.mm[0]) + ", vertical " + std::to_string(w.mm[1]) + ", spread " +
+           std::to_string(w.mm[2]) + ", rod " + std::to_string(w.mm[3]) + " mm";
+  };
+  INFO("fast - plain: " << line(vs_plain));
+  INFO("fast - fine: " << line(vs_fine));
+  INFO("plain - fine: " << line(plain_vs_fine));
+  // What the shortcuts cost: within 0.01 mm of the same model integrated at every sub-step,
+  // every switch edge in the same sub-step (0.1 ms).
+  for (double mm : vs_plain.mm) CHECK(mm <= 0.01);
+  CHECK(worst_edge_s(fast_edges, plain_edges) <= 1e-4 + 1e-9);
+  // Against 0.01 ms sub-steps the 0.1 ms model is off by up to 0.11 mm, shortcuts or not: half
+  // of it the pulse train sampled every 0.1 ms (0.05 ms of lag at 1000 mm/s), half the
+  // explicit step of the rotor (its natural frequency is 2400 rad/s, 0.24 rad a sub-step),
+  // and Coulomb friction lets the carriage stop anywhere in a 0.11 mm band. The bound
+  // keeps the shortcuts from adding to it; the 0.01 mm needs a better integrator.
+  for (double mm : vs_fine.mm) CHECK(mm <= 0.12);
+  for (int i = 0; i < 4; ++i) CHECK(vs_fine.mm[i] <= plain_vs_fine.mm[i] + 0.005);
+  CHECK(worst_edge_s(fast_edges, fine_edges) <= 2.5e-4);
+  // The cycle did its work on all three, and the shortcuts had stretches to take.
+  CHECK(fast.state().horizontal.position_mm == Approx(0.0).margin(0.2));
+  CHECK(fine.state().vertical.lost_steps == 0);
+  CHECK(fast.state().vertical.lost_steps == 0);
+  CHECK(quiet_steps > 1000);
+  CHECK(fine_edges.all > 20);
+  WARN("fast - plain: " << line(vs_plain) << "; fast - fine: " << line(vs_fine) << "; plain - fine: "
+                        << line(plain_vs_fine) << "; edges fast - plain " << worst_edge_s(fast_edges, plain_edges)
+                        << " s, fast - fine " << worst_edge_s(fast_edges, fine_edges) << " s; quiet sub-steps "
+                        << quiet_steps);
+}
