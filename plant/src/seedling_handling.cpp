@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/json_reader.hpp"
+#include "plant/sin_cos.hpp"
 
 namespace rowfeed::plant {
 
@@ -242,10 +243,10 @@ void SeedlingHandling::carry(const Machine& m, double dt_s) {
     c.lateral_speed_prev_mm_s = vy;
     const double w2 = c.omega0 * c.omega0, zw = 2.0 * drop_.damping_ratio * c.omega0;
     // Semi-implicit Euler: stable for w0 dt << 1 (w0 ~ 50 rad/s, dt = 1e-4 s).
-    c.omega_x += dt_s * (-w2 * std::sin(c.theta_x) - zw * c.omega_x - ax / l_mm * std::cos(c.theta_x));
+    const detail::SinCos sx = detail::sin_cos(c.theta_x), sy = detail::sin_cos(c.theta_y);
+    c.omega_x += dt_s * (-w2 * sx.sin - zw * c.omega_x - ax / l_mm * sx.cos);
     c.theta_x += dt_s * c.omega_x;
-    c.omega_y += dt_s * (-w2 * std::sin(c.theta_y) - zw * c.omega_y - ay / l_mm * std::cos(c.theta_y) +
-                         leaf_force_n[i] / ml);
+    c.omega_y += dt_s * (-w2 * sy.sin - zw * c.omega_y - ay / l_mm * sy.cos + leaf_force_n[i] / ml);
     c.theta_y += dt_s * c.omega_y;
   }
 }

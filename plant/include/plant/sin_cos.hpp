@@ -1,7 +1,7 @@
 #pragma once
-/// \file sin and cos of one angle together, inline, for the stepper's load angle: the libm
-/// call was a sixth of a scan. fdlibm's kernels (Sun, freely distributable) on [-pi/4, pi/4]
-/// after a quadrant step; a test holds them to 1e-15 of libm's.
+/// \file sin and cos of one angle together, inline, for the stepper's load angle and the
+/// plugs' swing: the libm calls were a sixth of a scan. fdlibm's kernels (Sun, freely
+/// distributable) on [-pi/4, pi/4] after a quadrant step; a test holds them to 1e-15 of libm's.
 #include <cmath>
 
 namespace rowfeed::plant::detail {
