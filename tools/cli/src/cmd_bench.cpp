@@ -4,7 +4,11 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <utility>
 #include <vector>
+#if defined(__x86_64__) || defined(__i386__)
+#include <x86intrin.h>
+#endif
 
 #include "hal/sim/sim_backend.hpp"
 
@@ -33,9 +37,19 @@ constexpr std::array<const char*, kParts> kPartNames = {
     "hal sim: pulse generators, reference",                   "plant: machine sub-steps",
     "plant: seedlings and scoring"};
 
+// The time-stamp counter where there is one: a steady_clock reading costs 50-90 ns on this
+// VM's kvm-clock, as much as a plant sub-step, and would swamp what it measures.
+std::uint64_t ticks() {
+#if defined(__x86_64__) || defined(__i386__)
+  unsigned aux = 0;
+  return __rdtscp(&aux);  // waits for the work before it: the part's tail is not charged to the next
+#else
+  return static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+#endif
+}
+
 class PhaseClock final : public hal::sim::SimPhaseObserver {
  public:
-  using Clock = std::chrono::steady_clock;
   void enter(hal::sim::SimPhase p) override {
     using P = hal::sim::SimPhase;
     switch (p) {
@@ -48,17 +62,21 @@ class PhaseClock final : public hal::sim::SimPhaseObserver {
     }
   }
   void to(Part p) {
-    const Clock::time_point now = Clock::now();
-    ns_[part_] += std::chrono::duration<double, std::nano>(now - last_).count();
+    const std::uint64_t now = ticks();
+    ticks_[part_] += now - last_;
     ++calls_[part_];
     part_ = p;
     last_ = now;
   }
-  void start() { last_ = Clock::now(); part_ = kFirmwareIo; }
-  // The clock's own cost, charged to the part each reading ends.
-  std::array<double, kParts> net_ns(double per_call_ns) const {
+  void start() {
+    last_ = ticks();
+    part_ = kFirmwareIo;
+  }
+  // In ns, the readings' own cost included (taking it out back-to-back-calibrated left
+  // some parts negative: a reading costs less in a cold loop than in a tight one).
+  std::array<double, kParts> ns(double ns_per_tick) const {
     std::array<double, kParts> out{};
-    for (int i = 0; i < kParts; ++i) out[i] = std::max(0.0, ns_[i] - per_call_ns * calls_[i]);
+    for (std::size_t i = 0; i < kParts; ++i) out[i] = static_cast<double>(ticks_[i]) * ns_per_tick;
     return out;
   }
   std::uint64_t readings() const {
@@ -68,10 +86,10 @@ class PhaseClock final : public hal::sim::SimPhaseObserver {
   }
 
  private:
-  std::array<double, kParts> ns_{};
+  std::array<std::uint64_t, kParts> ticks_{};
   std::array<std::uint64_t, kParts> calls_{};
   Part part_ = kFirmwareIo;
-  Clock::time_point last_{};
+  std::uint64_t last_ = 0;
 };
 
 class TimedProgram final : public firmware::Program {
@@ -89,12 +107,19 @@ class TimedProgram final : public firmware::Program {
   PhaseClock& clock_;
 };
 
-double clock_reading_ns() {
+// Ticks one reading costs (back to back), and ns per tick (against the steady clock).
+std::pair<double, double> calibrate_ticks() {
   constexpr int n = 200000;
-  const auto t0 = std::chrono::steady_clock::now();
-  std::chrono::steady_clock::time_point t{};
-  for (int i = 0; i < n; ++i) t = std::chrono::steady_clock::now();
-  return std::chrono::duration<double, std::nano>(t - t0).count() / n;
+  const std::uint64_t a = ticks();
+  std::uint64_t b = a;
+  for (int i = 0; i < n; ++i) b = ticks();
+  const double per_reading = static_cast<double>(b - a) / n;
+  const auto w0 = std::chrono::steady_clock::now();
+  const std::uint64_t t0 = ticks();
+  while (std::chrono::steady_clock::now() - w0 < std::chrono::milliseconds(20)) {
+  }
+  const double ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - w0).count();
+  return {per_reading, ns / static_cast<double>(ticks() - t0)};
 }
 
 // One homing run with the phase clock in it; the breakdown per simulated millisecond.
@@ -105,7 +130,7 @@ void profile_scan(const rig::ConfigFolder& config) {
   TimedProgram timed(program, clock);
   rig.sim()->set_phase_observer(&clock);
   firmware::CyclicTask task = rig.make_task(timed);
-  const double per_reading_ns = clock_reading_ns();
+  const auto [per_reading, ns_per_tick] = calibrate_ticks();
   clock.start();
   const auto t0 = std::chrono::steady_clock::now();
   task.run_until([&] { return program.homed() || rig.alarms().any_active(); }, std::chrono::seconds(60));
@@ -113,14 +138,14 @@ void profile_scan(const rig::ConfigFolder& config) {
   const double wall_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
   rig.sim()->set_phase_observer(nullptr);
   const double sim_ms = hal::to_seconds(task.now()) * 1e3;
-  const auto net = clock.net_ns(per_reading_ns);
+  const auto net = clock.ns(ns_per_tick);
   double total = 0;
   for (double v : net) total += v;
   std::printf("profile of one homing run (%.0f ms simulated, %llu scans, %llu plant sub-steps), wall time by phase\n",
               sim_ms, static_cast<unsigned long long>(task.stats().scans),
               static_cast<unsigned long long>(rig.sim()->substeps()));
-  std::printf("(%llu clock readings of %.1f ns each taken out; %.0f ns per simulated ms with them)\n",
-              static_cast<unsigned long long>(clock.readings()), per_reading_ns, wall_ns / sim_ms);
+  std::printf("(%llu clock readings of about %.1f ns each included: %.0f ns per simulated ms; compare the runs below)\n",
+              static_cast<unsigned long long>(clock.readings()), per_reading * ns_per_tick, wall_ns / sim_ms);
   std::printf("%-56s %12s %8s\n", "phase", "ns/sim ms", "share");
   for (int i = 0; i < kParts; ++i)
     std::printf("%-56s %12.1f %7.1f%%\n", kPartNames[static_cast<std::size_t>(i)], net[static_cast<std::size_t>(i)] / sim_ms,
