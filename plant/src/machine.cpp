@@ -216,8 +216,8 @@ const MachineState& Machine::step(double dt_s, const MachineCommands& cmd) {
     PushRodInputs ri;
     ri.extend = cmd.rod_extend;
     ri.retract = cmd.rod_retract;
-    state_.rod = rod_.step(dt_s, ri);
-    state_.tray = changer_.step(dt_s, cmd.tray_advance);
+    if (!rod_.still(ri)) state_.rod = rod_.step(dt_s, ri);
+    if (!changer_.still(cmd.tray_advance)) state_.tray = changer_.step(dt_s, cmd.tray_advance);
   }
   state_.t_s = t;
   update_claw_pose();

@@ -122,8 +122,20 @@ std::pair<double, double> calibrate_ticks() {
   return {per_reading, ns / static_cast<double>(ticks() - t0)};
 }
 
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const auto n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+struct PhaseRun {
+  std::array<double, kParts> ns_per_sim_ms{};
+  double instrumented_ns_per_sim_ms = 0, sim_ms = 0, reading_ns = 0;
+  std::uint64_t scans = 0, substeps = 0, readings = 0;
+};
+
 // One homing run with the phase clock in it; the breakdown per simulated millisecond.
-void profile_scan(const rig::ConfigFolder& config) {
+PhaseRun profile_run(const rig::ConfigFolder& config) {
   rig::Rig rig(config, rig::WorldChoice{});
   sequences::HomingProgram program(sequences::HomingPlan::feeder_default(), rig.image(), rig.io(), rig.alarms());
   PhaseClock clock;
@@ -137,38 +149,56 @@ void profile_scan(const rig::ConfigFolder& config) {
   clock.to(kFirmwareIo);
   const double wall_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
   rig.sim()->set_phase_observer(nullptr);
-  const double sim_ms = hal::to_seconds(task.now()) * 1e3;
-  const auto net = clock.ns(ns_per_tick);
+  PhaseRun r;
+  r.sim_ms = hal::to_seconds(task.now()) * 1e3;
+  const auto ns = clock.ns(ns_per_tick);
+  for (std::size_t i = 0; i < kParts; ++i) r.ns_per_sim_ms[i] = ns[i] / r.sim_ms;
+  r.instrumented_ns_per_sim_ms = wall_ns / r.sim_ms;
+  r.reading_ns = per_reading * ns_per_tick;
+  r.scans = task.stats().scans;
+  r.substeps = rig.sim()->substeps();
+  r.readings = clock.readings();
+  return r;
+}
+
+// Each phase's median over `repeats` runs: a preemption lands in one phase of one run.
+void profile_scan(const rig::ConfigFolder& config, int repeats) {
+  std::vector<PhaseRun> runs;
+  for (int k = 0; k < repeats; ++k) runs.push_back(profile_run(config));
+  auto med = [&](auto get) {
+    std::vector<double> v;
+    for (const auto& r : runs) v.push_back(get(r));
+    return median(v);
+  };
+  std::array<double, kParts> part{};
   double total = 0;
-  for (double v : net) total += v;
-  std::printf("profile of one homing run (%.0f ms simulated, %llu scans, %llu plant sub-steps), wall time by phase\n",
-              sim_ms, static_cast<unsigned long long>(task.stats().scans),
-              static_cast<unsigned long long>(rig.sim()->substeps()));
-  std::printf("(%llu clock readings of about %.1f ns each included: %.0f ns per simulated ms; compare the runs below)\n",
-              static_cast<unsigned long long>(clock.readings()), per_reading * ns_per_tick, wall_ns / sim_ms);
+  for (std::size_t i = 0; i < kParts; ++i) {
+    part[i] = med([i](const PhaseRun& r) { return r.ns_per_sim_ms[i]; });
+    total += part[i];
+  }
+  const PhaseRun& r0 = runs.front();
+  std::printf("profile of the homing run (%.0f ms simulated, %llu scans, %llu plant sub-steps): wall time by phase,\n",
+              r0.sim_ms, static_cast<unsigned long long>(r0.scans), static_cast<unsigned long long>(r0.substeps));
+  std::printf("median of %d runs; %llu clock readings a run of about %.1f ns each are included (%.0f ns per simulated ms)\n",
+              repeats, static_cast<unsigned long long>(r0.readings), med([](const PhaseRun& r) { return r.reading_ns; }),
+              med([](const PhaseRun& r) { return r.instrumented_ns_per_sim_ms; }));
   std::printf("%-56s %12s %8s\n", "phase", "ns/sim ms", "share");
-  for (int i = 0; i < kParts; ++i)
-    std::printf("%-56s %12.1f %7.1f%%\n", kPartNames[static_cast<std::size_t>(i)], net[static_cast<std::size_t>(i)] / sim_ms,
-                total > 0 ? 100.0 * net[static_cast<std::size_t>(i)] / total : 0.0);
-  std::printf("%-56s %12.1f %7.1f%%\n", "total", total / sim_ms, 100.0);
-  std::printf("profile_ns_per_sim_ms=%.1f", total / sim_ms);
+  for (std::size_t i = 0; i < kParts; ++i)
+    std::printf("%-56s %12.1f %7.1f%%\n", kPartNames[i], part[i], total > 0 ? 100.0 * part[i] / total : 0.0);
+  std::printf("%-56s %12.1f %7.1f%%\n", "total", total, 100.0);
+  std::printf("profile_ns_per_sim_ms=%.1f", total);
   const char* keys[kParts] = {"firmware_io", "program", "hal_read", "hal_write", "pulses", "machine", "scoring"};
-  for (int i = 0; i < kParts; ++i) std::printf(" %s=%.1f", keys[i], net[static_cast<std::size_t>(i)] / sim_ms);
+  for (std::size_t i = 0; i < kParts; ++i) std::printf(" %s=%.1f", keys[i], part[i]);
   std::printf("\n");
 }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const auto n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 void bench_scan(const BenchOptions& o) {
   std::vector<double> ratios;
   double sim_s = 0;
   std::uint64_t scans = 0;
   const rig::ConfigFolder config = config_folder(o.common);
-  if (o.profile) profile_scan(config);
+  if (o.profile) profile_scan(config, o.repeats);
   for (int r = 0; r < o.repeats; ++r) {
     rig::Rig rig(config, rig::WorldChoice{});
     sequences::HomingProgram program(sequences::HomingPlan::feeder_default(), rig.image(), rig.io(), rig.alarms());
@@ -234,7 +264,7 @@ void register_bench(CLI::App& app) {
       ->check(integer_in(1, 100))
       ->capture_default_str();
   scan->add_flag("--profile", o->profile,
-                 "first one run with the wall time split by phase (firmware, HAL, plant, scoring)");
+                 "first the wall time split by phase (firmware, HAL, plant, scoring), median of --repeats runs");
   scan->callback([o] {
     apply_log_level(o->common.log_level);
     bench_scan(*o);
