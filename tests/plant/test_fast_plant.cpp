@@ -177,8 +177,4 @@ TEST_CASE("the fast plant follows the fully integrated plant and a fine-step ref
   CHECK(fast.state().vertical.lost_steps == 0);
   CHECK(quiet_steps > 1000);
   CHECK(fine_edges.all > 20);
-  WARN("fast - plain: " << line(vs_plain) << "; fast - fine: " << line(vs_fine) << "; plain - fine: "
-                        << line(plain_vs_fine) << "; edges fast - plain " << worst_edge_s(fast_edges, plain_edges)
-                        << " s, fast - fine " << worst_edge_s(fast_edges, fine_edges) << " s; quiet sub-steps "
-                        << quiet_steps);
 }
