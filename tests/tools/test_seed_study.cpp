@@ -288,3 +288,20 @@ TEST_CASE("write_file_atomic: a device is written in place, never replaced by a 
   write_file_atomic("/dev/null", "discarded\n");
   CHECK(std::filesystem::is_character_file("/dev/null"));
 }
+
+TEST_CASE("run_seeds: the same study on one thread and on three") {
+  rowfeed::rig::CycleTestOptions t;
+  t.trays = 1;
+  const SeedStudy one = run_seeds(rowfeed::test::config(), t, {24}, 3, {}, 1);
+  const SeedStudy three = run_seeds(rowfeed::test::config(), t, {24}, 3, {}, 3);
+  REQUIRE(one.runs.size() == 3);
+  REQUIRE(three.runs.size() == 3);
+  for (std::size_t i = 0; i < 3; ++i) {
+    CHECK(one.runs[i].seed == three.runs[i].seed);
+    CHECK(one.runs[i].seed == 1 + i);
+    CHECK(one.runs[i].drop_failures == three.runs[i].drop_failures);
+    CHECK(one.runs[i].pick_failures == three.runs[i].pick_failures);
+    CHECK(one.runs[i].success_pct == three.runs[i].success_pct);
+  }
+  CHECK(one.rates[0].pooled[kS].count == three.rates[0].pooled[kS].count);
+}

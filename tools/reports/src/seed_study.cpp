@@ -3,6 +3,11 @@
 #include "tools/reports/text.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <thread>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -126,23 +131,60 @@ int SeedStudy::alarmed() const {
   return static_cast<int>(std::count_if(runs.begin(), runs.end(), [](const SeedRun& r) { return !r.completed(); }));
 }
 
+namespace {
+
+// Runs that share nothing but the configuration may go side by side: each builds its own
+// rig and world and is deterministic on its own, and its result lands in its own slot, so the
+// study is the same bits on any number of threads. A plant-server (one world), the DEM (its
+// own threads) and callbacks keep to one.
+unsigned study_threads(const rig::CycleTestOptions& base, int runs, unsigned asked) {
+  if (base.backend.hal != "sim" || base.plug == "dem" || base.on_pick || base.on_scan || base.adjust_recipe) return 1;
+  const unsigned want = asked > 0 ? asked : std::thread::hardware_concurrency();
+  return std::clamp(want, 1u, static_cast<unsigned>(std::max(runs, 1)));
+}
+
+}  // namespace
+
 SeedStudy run_seeds(const rig::ConfigFolder& config, const rig::CycleTestOptions& base, const std::vector<double>& rates,
-                    int seeds, const StudyProgress& progress) {
+                    int seeds, const StudyProgress& progress, unsigned threads_asked) {
   SeedStudy s;
   s.tray_cells = base.tray_cells;
   s.trays = base.trays;
   s.seeds = seeds;
   s.first_seed = base.seed;
   s.plug = base.plug;
-  const int total = static_cast<int>(rates.size()) * seeds;
-  for (double rate : rates) {
-    for (int k = 0; k < seeds; ++k) {
+  const int total = static_cast<int>(rates.size()) * std::max(seeds, 0);
+  std::vector<std::optional<SeedRun>> runs(static_cast<std::size_t>(total));
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(total));
+  std::atomic<int> next{0};
+  std::mutex report;
+  int done = 0;
+  if (progress && total > 0) progress(0, total, rates.front(), base.seed);
+  auto work = [&] {
+    for (int i; (i = next.fetch_add(1)) < total;) {
+      const double rate = rates[static_cast<std::size_t>(i / seeds)];
       rig::CycleTestOptions t = base;
-      t.seed = base.seed + static_cast<std::uint64_t>(k);
-      if (progress) progress(static_cast<int>(s.runs.size()), total, rate, t.seed);
-      s.runs.push_back(seed_run(t.seed, rig::run_cycle_test(config, t, rate)));
+      t.seed = base.seed + static_cast<std::uint64_t>(i % seeds);
+      const auto slot = static_cast<std::size_t>(i);
+      try {
+        runs[slot] = seed_run(t.seed, rig::run_cycle_test(config, t, rate));
+      } catch (...) {
+        errors[slot] = std::current_exception();
+        next = total;  // the first failure in run order is rethrown; start no more
+      }
+      const std::lock_guard<std::mutex> lock(report);
+      ++done;
+      if (progress && done < total) progress(done, total, rate, t.seed);
     }
-  }
+  };
+  const unsigned threads = study_threads(base, total, threads_asked);
+  std::vector<std::thread> pool;
+  for (unsigned k = 1; k < threads; ++k) pool.emplace_back(work);
+  work();
+  for (auto& th : pool) th.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  for (auto& r : runs) s.runs.push_back(std::move(*r));
   if (progress && total > 0) progress(total, total, rates.back(), s.runs.back().seed);
   for (double rate : rates) s.rates.push_back(pool_rate(rate, s.runs, s.tray_cells));
   return s;

@@ -92,9 +92,10 @@ struct SeedStudy {
 using StudyProgress = std::function<void(int done, int total, double rate_per_min, std::uint64_t seed)>;
 
 /// Runs base at every rate for seeds base.seed, base.seed + 1, …, base.seed + seeds - 1 and
-/// pools them. An alarmed run is recorded, not thrown.
+/// pools them. An alarmed run is recorded, not thrown. Sim runs without callbacks or the DEM
+/// go side by side on `threads` threads (0: one per core); the study is the same bits on any.
 SeedStudy run_seeds(const rig::ConfigFolder& config, const rig::CycleTestOptions& base, const std::vector<double>& rates,
-                    int seeds, const StudyProgress& progress = {});
+                    int seeds, const StudyProgress& progress = {}, unsigned threads = 0);
 
 /// The report for people: per-rate means, the pooled table beside the trial, which
 /// differences are significant, and the alarmed runs.
