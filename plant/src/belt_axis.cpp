@@ -132,8 +132,8 @@ const DriveAxisState& DriveAxis::step(double dt_s, const DriveAxisInputs& in) {
   state_.at_hard_stop = stop;
   state_.belt_force_n = force_n;
   state_.motor = m;
-  // A fault may start later (its time is not watched at rest); a stuck carriage with the rotor
-  // still at its equilibrium stays there exactly as long as nothing changes.
+  // At rest the fault's start time is not watched, so an axis with a fault never rests. What
+  // the held rotor would still have moved is below 1e-6 mm (tests/plant/test_fast_plant.cpp).
   if (rest_shortcut_ && same && fault_.kind == FaultKind::none && stuck &&
       std::abs(m.speed_rad_s) < kRestSpeed_rad_s &&
       std::abs(motor_.filtered_command_speed_rad_s()) < kRestSpeed_rad_s &&

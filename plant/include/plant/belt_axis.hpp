@@ -77,16 +77,19 @@ class DriveAxis {
   void set_time(double t_s) { t_s_ = t_s; }
   /// Change the hard stops (spread: depends on the tray's claw count).
   void set_travel(double min_mm, double max_mm);
-  /// At rest: the carriage stuck (or held) and the rotor within kRestSpeed / kRestTorque of its
-  /// equilibrium, with the same inputs since; step() then returns the state unchanged until
-  /// an input or the fault changes. false: every step integrates (the fine reference).
-  void set_rest_shortcut(bool on) { rest_shortcut_ = on; resting_ = resting_ && on; }
+  /// On (the default): once the carriage sticks (or is held) and the rotor's speed, filtered
+  /// command speed and net torque are below kRestSpeed_rad_s / kRestTorque_n_m with the same
+  /// inputs as the step before, the axis is at rest: step() returns the state unchanged until
+  /// an input, the travel or the fault changes. Off: every step integrates (the reference).
+  void set_rest_shortcut(bool on) {
+    rest_shortcut_ = on;
+    resting_ = resting_ && on;
+  }
   bool resting() const { return resting_; }
   /// step(dt, in) would return the state unchanged.
   bool resting_for(const DriveAxisInputs& in) const { return resting_ && same_inputs(in); }
-  /// Rotor speed below which, with the net torque below kRestTorque, the axis counts as at rest.
-  static constexpr double kRestSpeed_rad_s = 1e-4;
-  static constexpr double kRestTorque_n_m = 1e-4;
+  static constexpr double kRestSpeed_rad_s = 1e-4;  ///< rotor and filtered command speed, rad/s
+  static constexpr double kRestTorque_n_m = 1e-4;   ///< net torque on the rotor, N m
 
  private:
   Params p_;

@@ -62,7 +62,7 @@ class Stepper {
   double microstep_angle_rad() const;
   /// "slow" fault: the driver advances only `fraction` of each new commanded microstep.
   void set_pulse_fraction(double fraction) { pulse_fraction_ = fraction; }
-  /// Rotor speed and the filtered command speed, rad/s (the two that decay at rest).
+  /// The commanded speed as the damping sees it (filtered), rad/s; it decays to 0 at rest.
   double filtered_command_speed_rad_s() const { return cmd_speed_filt_rad_s_; }
   /// Hold the rotor where it is: speed and filtered command speed to 0 (an axis at rest).
   void settle() {
