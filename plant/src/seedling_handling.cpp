@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/json_reader.hpp"
+#include "plant/sin_cos.hpp"
 
 namespace rowfeed::plant {
 
@@ -215,7 +216,8 @@ void SeedlingHandling::carry(const Machine& m, double dt_s) {
   const double l_mm = drop_.swing_length_mm;
   const double ax = (st.horizontal.speed_mm_s - arm_speed_prev_mm_s_) / dt_s;
   const double ml = drop_.plug_mass_g * 1e-3 * l_mm * 1e-3;  // kg m
-  std::vector<double> leaf_force_n(claws_.size(), 0.0);
+  std::vector<double>& leaf_force_n = leaf_force_n_;
+  leaf_force_n.assign(claws_.size(), 0.0);  // sized once per claw count: no allocation here
   for (std::size_t i = 0; i + 1 < claws_.size(); ++i) {
     Claw& a = claws_[i];
     Claw& b = claws_[i + 1];
@@ -241,10 +243,10 @@ void SeedlingHandling::carry(const Machine& m, double dt_s) {
     c.lateral_speed_prev_mm_s = vy;
     const double w2 = c.omega0 * c.omega0, zw = 2.0 * drop_.damping_ratio * c.omega0;
     // Semi-implicit Euler: stable for w0 dt << 1 (w0 ~ 50 rad/s, dt = 1e-4 s).
-    c.omega_x += dt_s * (-w2 * std::sin(c.theta_x) - zw * c.omega_x - ax / l_mm * std::cos(c.theta_x));
+    const detail::SinCos sx = detail::sin_cos(c.theta_x), sy = detail::sin_cos(c.theta_y);
+    c.omega_x += dt_s * (-w2 * sx.sin - zw * c.omega_x - ax / l_mm * sx.cos);
     c.theta_x += dt_s * c.omega_x;
-    c.omega_y += dt_s * (-w2 * std::sin(c.theta_y) - zw * c.omega_y - ay / l_mm * std::cos(c.theta_y) +
-                         leaf_force_n[i] / ml);
+    c.omega_y += dt_s * (-w2 * sy.sin - zw * c.omega_y - ay / l_mm * sy.cos + leaf_force_n[i] / ml);
     c.theta_y += dt_s * c.omega_y;
   }
 }
