@@ -117,7 +117,7 @@ TEST_CASE("a run stopped mid-row continues from its last commit on the same simu
   }
 }
 
-TEST_CASE("a commit cut short is rolled back whole; the run goes on from the one before", "[production]") {
+TEST_CASE("a commit cut short is rolled back whole, and the run goes on from the one before", "[production]") {
   const fs::path f = fresh_file("commit.db");
   auto o = options(f);
   std::optional<rig::RetainedCommit> before_fifth;
@@ -216,7 +216,7 @@ TEST_CASE("a cold start clears the retained data and the log", "[production]") {
   for (const auto& s : log.seedlings) CHECK(s.row_end == "done");
 }
 
-TEST_CASE("alarms are logged as raised and cleared; a restart clears what was still raised", "[production]") {
+TEST_CASE("alarms are logged as raised and cleared, and a restart clears what was still raised", "[production]") {
   // The horizontal drive jams 20 s in: H_LOST_STEPS (or a move timeout) stops the run.
   const fs::path f = fresh_file("alarm.db");
   auto o = options(f);
