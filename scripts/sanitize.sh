@@ -31,6 +31,9 @@ alone=(
   'hal_modbus:plant-server: a client sending one byte per 90 ms'
   'hal_modbus:plant-server: a client that stops reading its replies'
   'hal_modbus:plant-server: with every slot held by idle connections'
+  # Its Modbus client goes safe (HAL_FAULT) when inputs are older than the map's watchdog
+  # (wall clock): a sanitized client starved of the CPU for that long would end the run.
+  'rig:crash_resume:modbus'
 )
 join() { local IFS='|'; echo "$*"; }
 ctest --test-dir build-asan --output-on-failure -j"$(nproc)" --timeout 1800 -E "$(join "${skip[@]}" "${alone[@]}")"
