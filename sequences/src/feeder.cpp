@@ -431,18 +431,22 @@ void FeederProgram::watch_cam(CamWatch& c) {
 void FeederProgram::monitor() {
   for (CamWatch& c : cams_) watch_cam(c);
   // Overtravel limits are never reached in operation: one closing stops the machine. One
-  // found closed at the first scan (an axis that coasted onto it when the power went) is
-  // not an edge: homing drives both axes away from their limits.
+  // found closed at the first scan (an axis that coasted or sank onto it while no program
+  // ran) is not watched until the homing, which drives both axes away from their limits, is
+  // done: its contact bounces as the axis leaves it.
   if (!overtravel_primed_) {
     overtravel_primed_ = true;
-    h_end_edge_(h_end_.get());
-    v_low_edge_(v_low_.get());
-    if (h_end_.get() || v_low_.get())
-      log_warn(std::string("at start an overtravel limit is closed:") + (h_end_.get() ? " I_H_END" : "") +
-               (v_low_.get() ? " I_V_LOW" : "") + "; homing moves off it");
+    h_end_unwatched_ = h_end_.get();
+    v_low_unwatched_ = v_low_.get();
+    if (h_end_unwatched_ || v_low_unwatched_)
+      log_warn(std::string("at start an overtravel limit is closed:") + (h_end_unwatched_ ? " I_H_END" : "") +
+               (v_low_unwatched_ ? " I_V_LOW" : "") + "; homing moves off it");
   }
-  if (h_end_edge_(h_end_.get())) raise("H_OVERTRAVEL", "horizontal far-end overtravel limit I_H_END closed");
-  if (v_low_edge_(v_low_.get())) raise("V_OVERTRAVEL", "vertical lower overtravel limit I_V_LOW closed");
+  if (homing_.homed()) h_end_unwatched_ = v_low_unwatched_ = false;
+  if (h_end_edge_(h_end_.get()) && !h_end_unwatched_)
+    raise("H_OVERTRAVEL", "horizontal far-end overtravel limit I_H_END closed");
+  if (v_low_edge_(v_low_.get()) && !v_low_unwatched_)
+    raise("V_OVERTRAVEL", "vertical lower overtravel limit I_V_LOW closed");
   const double rod = rod_mm_.get();
   char text[160];
   if (rod_retracted_disagree_(rod_retracted_.get() && rod > kRodSwitchBandMm, kDisagreeDelay, now_)) {

@@ -145,6 +145,7 @@ class FeederProgram : public firmware::Program {
   firmware::TON rod_retracted_disagree_, rod_extended_disagree_, ready_wait_;
   firmware::R_TRIG h_end_edge_, v_low_edge_;
   bool overtravel_primed_ = false;
+  bool h_end_unwatched_ = false, v_low_unwatched_ = false;  // found closed at start, until homed
   /// A home switch must let go and close where the axis's pulses say (AxisHoming::release_mm):
   /// the commanded position of the last scans is kept to look up the count at the moment
   /// the contact moved (IoBinding::input_edge_time), a bounce and a filter before the
