@@ -1,11 +1,11 @@
 #include "rig/production.hpp"
 
-#include <algorithm>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <memory>
+#include <set>
 #include <sstream>
+#include <tuple>
 
 #include "common/config_error.hpp"
 #include "rig/feeder_run.hpp"
@@ -220,16 +220,14 @@ ProductionResult run_production(const ConfigFolder& config, const ProductionOpti
   sequences::FeederProgram& program = *live.program;
   firmware::CyclicTask& task = *live.task;
 
-  // The row in flight at the restart: which of its cells the plant had not settled yet.
-  std::vector<std::pair<int, int>> unsettled;  // (tray, row * 1000 + column)
+  // At a warm start: the cells the plant had not settled (in their cell or on the needles);
+  // only those of the row in flight are looked up.
+  std::set<std::tuple<int, int, int>> unsettled;  // tray, row, column
   if (res.warm) {
     if (auto plant = rig.plant_report())
       for (const plant::CellRecord& c : plant->cells)
-        if (c.fate == plant::Fate::pending) unsettled.emplace_back(c.tray, c.row * 1000 + c.column);
+        if (c.fate == plant::Fate::pending) unsettled.insert({c.tray, c.row, c.column});
   }
-  auto was_unsettled = [&unsettled](const plant::CellRecord& c) {
-    return std::find(unsettled.begin(), unsettled.end(), std::pair{c.tray, c.row * 1000 + c.column}) != unsettled.end();
-  };
   auto commit_point = [&] {
     return RetainedCommit{program.retained().image(), res.segment, scan,
                           static_cast<std::int64_t>(task.now().count()), plant_digest(rig)};
@@ -237,6 +235,13 @@ ProductionResult run_production(const ConfigFolder& config, const ProductionOpti
   res.segment = log.begin_segment(res.warm, commit_point());
   program.retained().mark_committed();
   int commits = 0;
+  auto commit = [&](const std::vector<SeedlingRecord>& seedlings, const std::vector<AlarmRecord>& alarm_records) {
+    ++commits;
+    log.commit(seedlings, alarm_records, commit_point(), [&] {
+      if (opt.inside_commit) opt.inside_commit(commits);
+    });
+    program.retained().mark_committed();
+  };
   if (res.warm) {
     // The new controller starts with no alarm: what was still raised is cleared by the restart.
     std::vector<AlarmRecord> cleared = log.open_alarms();
@@ -244,12 +249,7 @@ ProductionResult run_production(const ConfigFolder& config, const ProductionOpti
       a.time_s = hal::to_seconds(task.now());
       a.text = "cleared by the controller's restart (was: " + a.text + ")";
     }
-    if (!cleared.empty()) {
-      ++commits;
-      log.commit({}, cleared, commit_point(), [&] {
-        if (opt.inside_commit) opt.inside_commit(commits);
-      });
-    }
+    if (!cleared.empty()) commit({}, cleared);
   }
 
   AlarmWatch alarms;
@@ -268,21 +268,17 @@ ProductionResult run_production(const ConfigFolder& config, const ProductionOpti
       const PlantReport plant = *rig.plant_report();
       for (; events_logged < events.size(); ++events_logged) {
         const sequences::RowEvent& e = events[events_logged];
+        const bool interrupted = e.kind == sequences::RowEvent::Kind::interrupted;
         for (const plant::CellRecord& c : plant.cells) {
           if (c.tray != e.tray || c.row != e.row) continue;
-          seedlings.push_back({c.tray, c.row, c.column, fate_name(c.fate, e.kind == sequences::RowEvent::Kind::interrupted && was_unsettled(c)), c.pick.grip_force_n, c.pick.pull_out_force_n,
-                               c.landing_error_mm,
-                               e.kind == sequences::RowEvent::Kind::done ? "done" : "interrupted", hal::to_seconds(e.at)});
+          const bool was_unsettled = interrupted && unsettled.count({c.tray, c.row, c.column}) > 0;
+          seedlings.push_back({c.tray, c.row, c.column, fate_name(c.fate, was_unsettled), c.pick.grip_force_n,
+                               c.pick.pull_out_force_n, c.landing_error_mm, interrupted ? "interrupted" : "done",
+                               hal::to_seconds(e.at)});
         }
       }
     }
-    if (program.retained().changed() || !seedlings.empty() || !alarm_records.empty()) {
-      ++commits;
-      log.commit(seedlings, alarm_records, commit_point(), [&] {
-        if (opt.inside_commit) opt.inside_commit(commits);
-      });
-      program.retained().mark_committed();
-    }
+    if (program.retained().changed() || !seedlings.empty() || !alarm_records.empty()) commit(seedlings, alarm_records);
     if (opt.after_scan) opt.after_scan(task.now(), program);
     if (!first_alarm) first_alarm = rig.alarms().first_active();
     if (first_alarm && (rig.io().in_safe_state() || ++scans_after_alarm > 100)) break;
