@@ -41,6 +41,8 @@ std::unique_ptr<PlugModel> PlugModelRegistry::make(std::string_view name, const 
   }
   if (!source.params_file.empty() && !it->takes_params)
     throw ConfigError("plug model " + it->name + " takes no parameter file (" + source.params_file + ")");
+  if (!source.params.empty() && !it->takes_params)
+    throw ConfigError("plug model " + it->name + " takes no parameters (" + source.params.dump() + ")");
   return it->make(source);
 }
 

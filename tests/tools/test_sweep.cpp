@@ -313,3 +313,108 @@ TEST_CASE("rowfeed sweep: bad input is one line and exit 2, an unwritable output
   CHECK(run_rowfeed("sweep --factor recipe.insertion_depth_mm=36 --trays 1 --no-progress --json /nonexistent/x.json", &out) == 4);
   CHECK(lines(out) == 1);
 }
+
+// HU 2022's study as a design of DEM picks: its five conditions, and the parameters a pick
+// does not have refused rather than ignored.
+TEST_CASE("sweep pick study: hu2022 is HU 2022's five conditions, parameters outside the study refused") {
+  sweep::DesignRequest r;
+  r.kind = sweep::Kind::hu2022;
+  r.study = sweep::Study::dem_pick;
+  r.plug = "dem";
+  r.response = "force_p90_n";
+  r.seeds = 6;
+  const auto d = sweep::make_design(r);
+  REQUIRE(d.points() == 6);
+  CHECK(d.runs() == 36);
+  const rowfeed::rig::ConfigFolder& config = rowfeed::test::config();
+  // Depth 32/34/36 at clamp 4; clamp 2/4/6 at depth 34 (the base values of a pick).
+  const std::vector<std::pair<double, double>> hu = {{32, 4}, {34, 4}, {36, 4}, {34, 2}, {34, 4}, {34, 6}};
+  for (int p = 0; p < 6; ++p) {
+    const auto s = sweep::setup_for(config, d, p);
+    CHECK(s.pick.depth_mm == hu[static_cast<std::size_t>(p)].first);
+    CHECK(s.pick.clamp_start_mm == hu[static_cast<std::size_t>(p)].second);
+    CHECK(s.pick.speed_mm_s == 280.0);
+  }
+  CHECK(sweep::design_from_identity(d.identity()).digest() == d.digest());
+
+  auto refused = [](sweep::DesignRequest q, const std::string& what) {
+    CHECK_THROWS_WITH(sweep::make_design(q), Catch::Contains(what));
+  };
+  sweep::DesignRequest q = r;
+  q.kind = sweep::Kind::factorial;
+  q.factors = {sweep::parse_factor("recipe.insertion_depth_mm=34,36")};
+  refused(q, "not a parameter of a DEM pick");
+  q.factors = {sweep::parse_factor("pick.depth_mm=34,36")};
+  q.response = "success";
+  refused(q, "not a response of the pick study");
+  q.response = "mass_lost_pct";
+  q.plug = "analytic";
+  refused(q, "--plug dem");
+  sweep::DesignRequest c;  // a cycle test
+  c.factors = {sweep::parse_factor("pick.depth_mm=34,36")};
+  refused(c, "a parameter of the pick study");
+  c.factors = {sweep::parse_factor("dem.wall_pull_off_n=0.1,0.2")};
+  refused(c, "a parameter of the DEM plug, not of --plug analytic");
+  c.plug = "dem";
+  CHECK_NOTHROW(sweep::make_design(c));
+  CHECK_THROWS_WITH(sweep::parse_factor("dem.target_particles=150.5,200"), Catch::Contains("not a whole number"));
+  // A clamp start below the depth is a path hu2022_path cannot make: refused before a run.
+  sweep::DesignRequest bad = r;
+  bad.kind = sweep::Kind::factorial;
+  bad.factors = {sweep::parse_factor("pick.clamp_start_mm=4,20"), sweep::parse_factor("pick.depth_mm=10")};
+  CHECK_THROWS_WITH(sweep::check_design(config, sweep::make_design(bad)), Catch::Contains("point 2"));
+}
+
+// Each run of a pick study is the pick `rowfeed dem` makes with the same depth, clamp start,
+// seed and parameters: the figures are compared with that command's JSON, and the analysis is
+// checked against the runs it is made of.
+TEST_CASE("rowfeed sweep --study pick: every run is `rowfeed dem`'s pick, the analysis is of its runs") {
+  const auto dir = temp_dir("sweep_picks");
+  // A coarse plug (150 particles) keeps a pick under a second; the arithmetic is the same.
+  const std::string design = "sweep --study pick --design factorial --factor pick.depth_mm=30,36 "
+                             "--set pick.clamp_start_mm=4 --set dem.target_particles=150 --seeds 2 --seed 3 "
+                             "--response mass_lost_pct --no-progress";
+  std::string out;
+  REQUIRE(run_rowfeed(design + " --json " + (dir / "picks.json").string() + " --csv " + (dir / "picks.csv").string(),
+                      &out) == 0);
+  CHECK_THAT(out, Catch::Contains("one DEM pick a run") && Catch::Contains("response mass_lost_pct (%), lower is better"));
+  REQUIRE(run_rowfeed(design + " --jobs 2 --json " + (dir / "jobs2.json").string(), &out) == 0);
+  const std::string whole = slurp(dir / "picks.json");
+  CHECK(slurp(dir / "jobs2.json") == whole);
+  const auto j = nlohmann::json::parse(whole);
+  REQUIRE(j.at("runs").size() == 4);
+  CHECK(lines(slurp(dir / "picks.csv")) == 5);
+  { std::ofstream(dir / "p.json") << R"({"target_particles": 150})"; }
+  std::vector<double> y;
+  for (const auto& run : j.at("runs")) {
+    const double depth = run.at("point") == 0 ? 30 : 36;
+    const std::string one = (dir / "one.json").string();
+    REQUIRE(run_rowfeed("dem --depth " + std::to_string(depth) + " --clamp-start 4 --seed " +
+                            std::to_string(run.at("seed").get<int>()) + " --params " + (dir / "p.json").string() +
+                            " --json " + one, &out) == 0);
+    const auto ref = nlohmann::json::parse(slurp(one));
+    const auto& p = run.at("pick");
+    CHECK(p.at("mass_lost_pct").get<double>() == 100.0 * ref.at("mass_lost_fraction").get<double>());
+    CHECK(p.at("pull_out_n").get<double>() == ref.at("pull_out_force_n").get<double>());
+    CHECK(p.at("force_p90_n").get<double>() == ref.at("force_p90_n").get<double>());
+    CHECK(p.at("lifted").get<bool>() == ref.at("lifted").get<bool>());
+    CHECK(p.at("broken").get<bool>() == ref.at("broken").get<bool>());
+    CHECK(run.at("s2").get<int>() == (ref.at("lifted").get<bool>() && ref.at("broken").get<bool>() ? 1 : 0));
+    y.push_back(p.at("mass_lost_pct").get<double>());
+  }
+  // Runs are point-major: (30, seed 3), (30, seed 4), (36, seed 3), (36, seed 4).
+  const auto& ra = j.at("range_analysis").at(0);
+  CHECK_THAT(ra.at("k").at(0).get<double>(), WithinAbs((y[0] + y[1]) / 2, 1e-9));
+  CHECK_THAT(ra.at("k").at(1).get<double>(), WithinAbs((y[2] + y[3]) / 2, 1e-9));
+  CHECK(ra.at("best_level").get<int>() == (y[0] + y[1] <= y[2] + y[3] ? 1 : 2));  // lower is better
+  CHECK(j.at("points").at(1).at("pick").at("mass_lost_pct").at("mean").get<double>() == (y[2] + y[3]) / 2);
+  // Outside the study, one line and exit 2.
+  CHECK(run_rowfeed("sweep --study pick --trays 1 --no-progress", &out, false) == 2);
+  CHECK_THAT(out, Catch::Contains("--trays: a pick study"));
+  CHECK(lines(out) == 1);
+  CHECK(run_rowfeed("sweep --study pick --factor recipe.grip_dwell_s=1,2 --no-progress", &out, false) == 2);
+  CHECK_THAT(out, Catch::Contains("not a parameter of a DEM pick"));
+  CHECK(run_rowfeed("sweep --study pick --response grip --no-progress", &out, false) == 2);
+  CHECK_THAT(out, Catch::Contains("not a response"));
+  std::filesystem::remove_all(dir);
+}

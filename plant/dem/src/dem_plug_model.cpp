@@ -320,7 +320,10 @@ void register_plug_models(plant::PlugModelRegistry& registry) {
   registry.add("dem", "particles, slow", true, [](const plant::PlugModelSource& s) {
     DemModelOptions o;
     o.cache_dir = default_packing_cache_dir();  // settled once, reused by later runs
-    if (!s.params_file.empty()) o.params = dem_params_from_json(load_json_file(s.params_file), s.params_file);
+    nlohmann::json j = s.params_file.empty() ? nlohmann::json::object() : load_json_file(s.params_file);
+    j.merge_patch(s.params);
+    if (!j.empty())
+      o.params = dem_params_from_json(j, s.params_file.empty() ? std::string("dem parameters") : s.params_file);
     return std::make_unique<DemPlugModel>(o);
   });
   registry.add("surrogate", "table fitted from dem", false, [](const plant::PlugModelSource& s) {

@@ -20,6 +20,9 @@ struct PlugModelSource {
   std::string models_origin = "plant_models.json";   ///< its name in messages
   std::string data_dir;     ///< folder of fitted tables (the repo's data/)
   std::string params_file;  ///< a model's own parameter file (--dem-params); empty: its defaults
+  /// A model's own parameters given inline (a sweep's dem.* factors), merged over the file's
+  /// (JSON merge patch); {}: none.
+  nlohmann::json params = nlohmann::json::object();
 };
 
 class PlugModelRegistry {

@@ -29,6 +29,8 @@ struct SweepOptions {
   std::uint64_t seed = 1;
   double rate = 24.0;
   std::string plug = "analytic";
+  std::string study, response;
+  bool plug_given = false, trays_given = false, rate_given = false;
   std::string shard, parts_dir = ".";
   Outputs out;
   bool progress = true, list = false;
@@ -73,7 +75,7 @@ void finish(const sweep::Report& report, const Outputs& out) {
 }
 
 void list_parameters() {
-  std::printf("%-34s %-8s %-18s %s\n", "parameter", "unit", "range", "meaning");
+  std::printf("%-34s %-8s %-18s %-9s %s\n", "parameter", "unit", "range", "studies", "meaning");
   for (const auto& p : sweep::parameters()) {
     std::string range;
     if (!p.allowed.empty())
@@ -83,7 +85,14 @@ void list_parameters() {
       std::snprintf(b, sizeof b, "[%g, %g]", p.min, p.max);
       range = b;
     }
-    std::printf("%-34s %-8s %-18s %s\n", p.name.c_str(), p.unit.c_str(), range.c_str(), p.about.c_str());
+    const char* studies = p.in_cycle_test && p.in_pick ? "both" : p.in_pick ? "pick" : "cycletest";
+    std::printf("%-34s %-8s %-18s %-9s %s\n", p.name.c_str(), p.unit.c_str(), range.c_str(), studies, p.about.c_str());
+  }
+  for (sweep::Study st : {sweep::Study::cycle_test, sweep::Study::dem_pick}) {
+    std::printf("\nresponses of --study %s (--response; the first is the default):\n", sweep::to_string(st));
+    for (const auto& r : sweep::responses(st))
+      std::printf("  %-20s %-4s %-6s %s\n", r.name.c_str(), r.unit.c_str(), r.higher_is_better ? "higher" : "lower",
+                  r.about.c_str());
   }
 }
 
@@ -94,10 +103,19 @@ void run_sweep(const SweepOptions& o) {
   for (const auto& s : o.sets) req.fixed.push_back(sweep::parse_setting(s));
   bool uniform = false;
   for (const auto& f : req.factors) uniform = uniform || f.uniform;
+  // A study of picks is the hu2022 design by default, and its design is one of picks.
+  const bool hu = o.design == "hu2022";
+  req.study = !o.study.empty() ? sweep::parse_study(o.study) : hu ? sweep::Study::dem_pick : sweep::Study::cycle_test;
+  const bool picks = req.study == sweep::Study::dem_pick;
   req.kind = !o.design.empty()      ? sweep::parse_kind(o.design)
-             : req.factors.empty()  ? sweep::Kind::l9
+             : req.factors.empty()  ? (picks ? sweep::Kind::hu2022 : sweep::Kind::l9)
              : uniform              ? sweep::Kind::montecarlo
                                     : sweep::Kind::factorial;
+  if (picks) {
+    if (o.trays_given) throw ConfigError("--trays: a pick study runs one pick a run, not trays");
+    if (o.rate_given) throw ConfigError("--rate: a pick study follows HU 2022's claw path, not a machine rate");
+  }
+  req.response = !o.response.empty() ? o.response : sweep::responses(req.study).front().name;
   if (o.runs > 0 && req.kind != sweep::Kind::montecarlo)
     throw ConfigError("--runs: only for --design montecarlo (the other designs have their points)");
   req.seeds = o.seeds;
@@ -105,7 +123,7 @@ void run_sweep(const SweepOptions& o) {
   req.tray_cells = o.tray;
   req.trays = o.trays;
   req.rate_per_min = o.rate;
-  req.plug = o.plug;
+  req.plug = picks && !o.plug_given ? "dem" : o.plug;
   req.mc_runs = o.runs;
   const rig::ConfigFolder config = config_folder(o.common);
   req.config_digest = sweep::config_digest(config.dir);
@@ -155,7 +173,13 @@ void register_sweep(CLI::App& app) {
   add_common_options(*cmd, o->common);
   cmd->add_option("--design", o->design,
                   "L9 (TIAN 2023 orthogonal test; default without --factor), factorial (default with level lists), "
-                  "single (one factor at a time), montecarlo (default with uniform:LO:HI)");
+                  "single (one factor at a time), montecarlo (default with uniform:LO:HI), hu2022 (HU 2022's "
+                  "depth x clamp-start DEM study; default of --study pick without --factor)");
+  cmd->add_option("--study", o->study,
+                  "what a run is: cycletest (a cycle test of the machine, default) or pick (one DEM pick on HU 2022's "
+                  "claw path)");
+  cmd->add_option("--response", o->response,
+                  "the figure the analysis takes (cycletest: success_pct; pick: force_p90_n by default); names: --list");
   cmd->add_option("--factor", o->factors,
                   "NAME=V1,V2,... or NAME=uniform:LO:HI (repeatable); names: --list");
   cmd->add_option("--set", o->sets, "NAME=VALUE for every run (repeatable)");
@@ -180,8 +204,11 @@ void register_sweep(CLI::App& app) {
   add_outputs(*cmd, o->out);
   cmd->add_flag("!--no-progress", o->progress, "no progress bar");
   cmd->add_flag("--list", o->list, "list the parameters a factor can name, with units and ranges");
-  cmd->callback([o] {
+  cmd->callback([o, cmd] {
     apply_log_level(o->common.log_level);
+    o->plug_given = cmd->count("--plug") > 0;
+    o->trays_given = cmd->count("--trays") > 0;
+    o->rate_given = cmd->count("--rate") > 0;
     run_sweep(*o);
   });
 

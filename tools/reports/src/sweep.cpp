@@ -15,6 +15,8 @@
 
 #include "common/config_error.hpp"
 #include "common/nearest.hpp"
+#include "plant/dem/params.hpp"
+#include "plant/dem/pick.hpp"
 #include "plant/seedlings.hpp"
 #include "rig/feeder_run.hpp"
 
@@ -57,8 +59,9 @@ Edit analytic_plug_key(const char* key) {
 std::vector<Parameter> make_parameters() {
   using R = sequences::Recipe;
   std::vector<Parameter> p;
-  p.push_back({"tray.cells", "cells", 72, 128, {72, 105, 128}, "tray type (the recipe recipes/tray<N>.json with it)",
-               [](RunSetup& s, double v) { s.test.tray_cells = static_cast<int>(v); }});
+  p.push_back({"tray.cells", "cells", 72, 128, {72, 105, 128},
+               "tray type (the recipe recipes/tray<N>.json with it; a pick: the cell's shape)",
+               [](RunSetup& s, double v) { s.test.tray_cells = static_cast<int>(v); }, true, true});
   p.push_back({"run.rate_per_min", "/min", 0.5, 120, {}, "picks (rows) per minute",
                [](RunSetup& s, double v) { s.rate_per_min = v; }});
   p.push_back({"recipe.insertion_depth_mm", "mm", 20, 45, {},
@@ -108,6 +111,49 @@ std::vector<Parameter> make_parameters() {
   plug("plug.crush_deformation_mm", "crush_deformation_mm", "mm", 1, 40, "deformation that crushes a plug (analytic plug)");
   plug("plug.best_moisture_pct", "best_moisture_pct", "%", 5, 90, "moisture of the strongest plug (analytic plug)");
   plug("plug.moisture_width_pct", "moisture_width_pct", "%", 1, 100, "how fast strength falls off it (analytic plug)");
+
+  // A pick's conditions (the pick study). Ranges: hu2022_path's own checks (depth 5-60 mm,
+  // clamp start above the depth), the moisture of the DEM's law.
+  auto pick = [&p](const char* name, const char* unit, double lo, double hi, const char* about,
+                   double PickConditions::*field) {
+    p.push_back({name, unit, lo, hi, {}, about, [field](RunSetup& s, double v) { s.pick.*field = v; }, false, true});
+  };
+  using C = PickConditions;
+  pick("pick.depth_mm", "mm", 5, 60, "needle tip depth below the plug surface (HU 2022: 32/34/36)", &C::depth_mm);
+  pick("pick.clamp_start_mm", "mm", -20, 40, "tip depth where the needles start to close (HU 2022: 2/4/6)",
+       &C::clamp_start_mm);
+  pick("pick.speed_mm_s", "mm/s", 20, 1000, "needle entry speed (HU 2022: 280 mean)", &C::speed_mm_s);
+  pick("pick.moisture_pct", "%", 5, 90, "the plug's substrate moisture", &C::moisture_pct);
+  pick("pick.root_binding", "", 0, 3, "root binding of the plug (1 = nominal)", &C::root_binding);
+  pick("pick.height_mm", "mm", 5, 200, "seedling (shoot) height", &C::height_mm);
+
+  // DemParams keys (plant/dem/params.hpp, ranges as its reader's): the pick study's plug, and
+  // the cycle test's with --plug dem.
+  auto dem = [&p](const char* name, std::vector<const char*> path, const char* unit, double lo, double hi,
+                  const char* about, bool integer = false) {
+    p.push_back({name, unit, lo, hi, {}, about,
+                 [path, integer](RunSetup& s, double v) {
+                   nlohmann::json* at = &s.dem_params;
+                   for (const char* key : path) at = &(*at)[key];
+                   *at = integer ? nlohmann::json(static_cast<long long>(v)) : nlohmann::json(v);
+                 },
+                 true, true, integer});
+  };
+  dem("dem.target_particles", {"target_particles"}, "", 10, 200000, "particles a settled cell holds (resolution)", true);
+  dem("dem.dt_fraction_of_rayleigh", {"dt_fraction_of_rayleigh"}, "", 0.001, 0.5, "time step / Rayleigh time");
+  dem("dem.rotational_inertia_scale", {"rotational_inertia_scale"}, "", 1, 100, "spin inertia scaling");
+  dem("dem.cohesion_j_m3", {"particle_particle", "cohesion_j_m3"}, "J/m^3", 0, 1e8, "particle-particle SJKR cohesion");
+  dem("dem.particle_friction", {"particle_particle", "friction"}, "", 0, 5, "particle-particle friction (HU 2022 Table 6: 0.65)");
+  dem("dem.needle_friction", {"particle_needle", "friction"}, "", 0, 5, "particle-needle friction (HU 2022 Table 6: 0.397)");
+  dem("dem.cell_friction", {"particle_cell", "friction"}, "", 0, 5, "particle-cell wall friction (HU 2022 Table 6: 0.441)");
+  dem("dem.particle_shear_modulus_pa", {"particle", "shear_modulus_pa"}, "Pa", 1e3, 1e12,
+      "plug particle shear modulus (HU 2022 Table 6: 1.597e6)");
+  dem("dem.wall_pull_off_n", {"wall_pull_off_n"}, "N", 0, 10, "roots stuck to the cell wall: pull-off per contact");
+  dem("dem.bond_probability", {"bond_probability"}, "", 0, 1, "root bonds made in the densest root zone");
+  dem("dem.bond_tensile_pa", {"bond_tensile_pa"}, "Pa", 0, 1e9, "root bond tensile strength");
+  dem("dem.bond_shear_pa", {"bond_shear_pa"}, "Pa", 0, 1e9, "root bond shear strength");
+  dem("dem.bond_modulus_pa", {"bond_modulus_pa"}, "Pa", 1, 1e10, "root bond stiffness per area times length");
+  dem("dem.moisture_optimum_pct", {"moisture_optimum_pct"}, "%", 0, 100, "moisture of the strongest cohesion");
   return p;
 }
 
@@ -123,7 +169,56 @@ std::string Parameter::check(double value) const {
     return name + ": " + num(value) + " is not one of " + list + u;
   }
   if (value < min || value > max) return name + ": " + num(value) + " not in [" + num(min) + ", " + num(max) + "]" + u;
+  if (integer && value != std::floor(value)) return name + ": " + num(value) + " is not a whole number";
   return {};
+}
+
+const char* to_string(Study s) { return s == Study::dem_pick ? "pick" : "cycletest"; }
+
+Study parse_study(const std::string& text) {
+  if (text == "cycletest") return Study::cycle_test;
+  if (text == "pick") return Study::dem_pick;
+  throw ConfigError("--study: '" + text + "' is not a study (cycletest, pick)");
+}
+
+const std::vector<Response>& responses(Study s) {
+  static const std::vector<Response> cycle = {
+      {"success_pct", "%", true, "seedlings fed into their cups of those present (S %)"}};
+  // Lower is better where HU 2022 reads it so: its best condition has the smallest
+  // inter-particle forces and deformations; mass lost and broken roots are damage.
+  static const std::vector<Response> pick = {
+      {"force_p90_n", "N", false, "inter-particle normal force at grip, 90th percentile (HU 2022 Figs. 16-18)"},
+      {"overlap_p90_mm", "mm", false, "inter-particle overlap at grip, 90th percentile (HU 2022 Figs. 19-21)"},
+      {"mass_lost_pct", "%", false, "plug mass not lifted with the main cluster"},
+      {"bonds_broken_pct", "%", false, "root bonds broken"},
+      {"pull_out_n", "N", false, "peak upward needle force while lifting"},
+      {"grip_n", "N", true, "squeeze of one finger at grip"},
+      {"success_pct", "%", true, "100 for a plug lifted whole and released over the cup, else 0"}};
+  return s == Study::dem_pick ? pick : cycle;
+}
+
+const Response& response(Study s, const std::string& name) {
+  std::string names;
+  for (const auto& r : responses(s)) {
+    if (r.name == name) return r;
+    names += (names.empty() ? "" : ", ") + r.name;
+  }
+  throw ConfigError("--response: '" + name + "' is not a response of the " + to_string(s) + " study (" + names + ")");
+}
+
+double PickFigures::get(const std::string& name) const {
+  if (name == "force_p90_n") return force_p90_n;
+  if (name == "overlap_p90_mm") return overlap_p90_mm;
+  if (name == "mass_lost_pct") return mass_lost_pct;
+  if (name == "bonds_broken_pct") return bonds_broken_pct;
+  if (name == "pull_out_n") return pull_out_n;
+  if (name == "grip_n") return grip_n;
+  throw std::out_of_range("no pick figure " + name);
+}
+
+double response_value(const Design& d, const RunRecord& r) {
+  if (d.request.response == "success_pct" || !r.pick) return r.result.success_pct;
+  return r.pick->get(d.request.response);
 }
 
 const std::vector<Parameter>& parameters() {
@@ -215,14 +310,15 @@ const char* to_string(Kind k) {
     case Kind::factorial: return "factorial";
     case Kind::single: return "single";
     case Kind::montecarlo: return "montecarlo";
+    case Kind::hu2022: return "hu2022";
   }
   return "?";
 }
 
 Kind parse_kind(const std::string& text) {
-  for (Kind k : {Kind::l9, Kind::factorial, Kind::single, Kind::montecarlo})
+  for (Kind k : {Kind::l9, Kind::factorial, Kind::single, Kind::montecarlo, Kind::hu2022})
     if (text == to_string(k)) return k;
-  throw ConfigError("--design: '" + text + "' is not a design (L9, factorial, single, montecarlo)");
+  throw ConfigError("--design: '" + text + "' is not a design (L9, factorial, single, montecarlo, hu2022)");
 }
 
 nlohmann::json Design::identity() const {
@@ -236,7 +332,8 @@ nlohmann::json Design::identity() const {
   }
   nlohmann::json fixed = nlohmann::json::array();
   for (const auto& [name, v] : r.fixed) fixed.push_back({{"name", name}, {"value", v}});
-  return {{"design", to_string(r.kind)}, {"factors", factors},  {"fixed", fixed},
+  return {{"design", to_string(r.kind)}, {"study", to_string(r.study)}, {"response", r.response},
+          {"factors", factors},  {"fixed", fixed},
           {"seeds", r.seeds},           {"base_seed", r.base_seed}, {"tray_cells", r.tray_cells},
           {"trays", r.trays},           {"rate_per_min", r.rate_per_min}, {"plug", r.plug},
           {"mc_runs", r.mc_runs},       {"config_digest", r.config_digest}, {"points", points()}};
@@ -249,6 +346,13 @@ Design make_design(const DesignRequest& req) {
   d.request = req;
   DesignRequest& r = d.request;
   if (r.seeds < 1 || r.seeds > 1000) throw ConfigError("--seeds: " + std::to_string(r.seeds) + " not in 1..1000");
+  if (r.kind == Kind::hu2022) {
+    // HU 2022 §4: depth 32/34/36 mm with the clamp starting 4 mm in, clamp start 2/4/6 mm at
+    // depth 34 mm; one factor at a time around (34, 4), six seeds in its own reading.
+    if (!r.factors.empty()) throw ConfigError("--design hu2022: has its own factors (pick.depth_mm, pick.clamp_start_mm)");
+    if (r.study != Study::dem_pick) throw ConfigError("--design hu2022: a study of DEM picks (--study pick)");
+    r.factors = {{"pick.depth_mm", {32, 34, 36}}, {"pick.clamp_start_mm", {2, 4, 6}}};
+  }
   if (r.kind == Kind::l9 && r.factors.empty()) {
     // TIAN 2023 Table 2: tray (A), substrate moisture (B), seedling height (C), needle depth (D).
     r.factors = {{"tray.cells", {72, 105, 128}},
@@ -273,7 +377,7 @@ Design make_design(const DesignRequest& req) {
   for (const auto& [name, v] : r.fixed) {
     (void)parameter(name);
     if (!fixed_seen.insert(name).second) throw ConfigError("--set " + name + ": given twice");
-    if (seen.count(name) && r.kind != Kind::single)
+    if (seen.count(name) && r.kind != Kind::single && r.kind != Kind::hu2022)
       throw ConfigError("--set " + name + ": also a factor (only --design single takes a factor's base value)");
   }
   // The plug.* parameters are the analytic plug's; another model would ignore them.
@@ -283,6 +387,22 @@ Design make_design(const DesignRequest& req) {
   };
   for (const auto& f : r.factors) analytic_only(f.name, "--factor");
   for (const auto& [name, v] : r.fixed) analytic_only(name, "--set");
+  (void)response(r.study, r.response);
+  if (r.study == Study::dem_pick && r.plug != "dem")
+    throw ConfigError("--study pick: the pick is the DEM plug's (--plug dem), not --plug " + r.plug);
+  // A parameter outside the study would be silently ignored; dem.* needs the DEM plug.
+  auto in_study = [&r](const std::string& name, const char* option) {
+    const Parameter& p = parameter(name);
+    if (r.study == Study::dem_pick && !p.in_pick)
+      throw ConfigError(std::string(option) + " " + name + ": not a parameter of a DEM pick (the pick study takes " +
+                        "tray.cells, pick.* and dem.*)");
+    if (r.study == Study::cycle_test && !p.in_cycle_test)
+      throw ConfigError(std::string(option) + " " + name + ": a parameter of the pick study (--study pick)");
+    if (r.study == Study::cycle_test && name.rfind("dem.", 0) == 0 && r.plug != "dem")
+      throw ConfigError(std::string(option) + " " + name + ": a parameter of the DEM plug, not of --plug " + r.plug);
+  };
+  for (const auto& f : r.factors) in_study(f.name, "--factor");
+  for (const auto& [name, v] : r.fixed) in_study(name, "--set");
   const std::size_t nf = r.factors.size();
   auto level_values = [&](const std::vector<int>& lv) {
     std::vector<std::optional<double>> v(nf);
@@ -311,6 +431,7 @@ Design make_design(const DesignRequest& req) {
       break;
     }
     case Kind::single:
+    case Kind::hu2022:
       for (std::size_t f = 0; f < nf; ++f)
         for (std::size_t i = 0; i < r.factors[f].levels.size(); ++i) {
           std::vector<int> lv(nf, -1);
@@ -344,7 +465,11 @@ Design design_from_identity(const nlohmann::json& j) {
   try {
     DesignRequest r;
     r.kind = parse_kind(j.at("design").get<std::string>());
+    r.study = parse_study(j.at("study").get<std::string>());
+    r.response = j.at("response").get<std::string>();
+    const bool preset = r.kind == Kind::hu2022;  // make_design puts its factors back
     for (const auto& f : j.at("factors")) {
+      if (preset) break;
       Factor x;
       x.name = f.at("name").get<std::string>();
       if (f.contains("uniform")) {
@@ -393,7 +518,7 @@ std::string config_digest(const std::string& dir) {
 
 RunSetup setup_for(const rig::ConfigFolder& config, const Design& d, int point) {
   const DesignRequest& r = d.request;
-  RunSetup s{config, {}, r.rate_per_min, {}};
+  RunSetup s{config, {}, r.rate_per_min, {}, {}, nlohmann::json::object()};
   s.test.tray_cells = r.tray_cells;
   s.test.trays = r.trays;
   s.test.plug = r.plug;
@@ -409,6 +534,23 @@ RunSetup setup_for(const rig::ConfigFolder& config, const Design& d, int point) 
     p.apply(s, *v);
     shown += (shown.empty() ? "" : ", ") + p.name + "=" + num(*v);
   }
+  const std::string where = "point " + std::to_string(point + 1) + " (" + shown + ")";
+  // The DEM's parameters as its reader takes them (a bond strength of 0 is a plug that cannot
+  // hold; the reader still decides the ranges).
+  try {
+    (void)plant::dem::dem_params_from_json(s.dem_params, "dem.* parameters");
+  } catch (const ConfigError& e) {
+    throw ConfigError(where + ": " + e.what());
+  }
+  if (r.study == Study::dem_pick) {
+    try {
+      (void)plant::dem::hu2022_path(s.pick.depth_mm, s.pick.clamp_start_mm, s.pick.speed_mm_s);
+    } catch (const ConfigError& e) {
+      throw ConfigError(where + ": " + e.what());
+    }
+    return s;
+  }
+  s.config.plug_source.params = s.dem_params;
   auto edits = s.recipe_edits;
   s.test.adjust_recipe = [edits](sequences::Recipe& rec) {
     for (const auto& e : edits) e(rec);
@@ -416,7 +558,6 @@ RunSetup setup_for(const rig::ConfigFolder& config, const Design& d, int point) 
   // The recipe the point runs, checked as a recipe file is.
   sequences::Recipe rec = rig::load_recipe(s.config, "", s.test.tray_cells);
   s.test.adjust_recipe(rec);
-  const std::string where = "point " + std::to_string(point + 1) + " (" + shown + ")";
   if (rec.clamp_start_mm < -20 || rec.clamp_start_mm > 30)
     throw ConfigError(where + ": the clamp start would be " + num(rec.clamp_start_mm) + " mm, not in [-20, 30] mm");
   if (rec.insertion_depth_mm <= rec.clamp_start_mm)
@@ -438,6 +579,13 @@ nlohmann::json to_json(const RunRecord& r) {
                       {"success_pct", x.success_pct}, {"late_cycles", x.late_cycles},
                       {"achieved_rate_per_min", r.achieved_rate_per_min}};
   j["alarm"] = x.alarm ? nlohmann::json(*x.alarm) : nlohmann::json(nullptr);
+  if (r.pick) {
+    const PickFigures& p = *r.pick;
+    j["pick"] = {{"lifted", p.lifted},           {"broken", p.broken},           {"released", p.released},
+                 {"mass_lost_pct", p.mass_lost_pct}, {"pull_out_n", p.pull_out_n}, {"grip_n", p.grip_n},
+                 {"bonds_broken_pct", p.bonds_broken_pct}, {"force_p90_n", p.force_p90_n},
+                 {"overlap_p90_mm", p.overlap_p90_mm}};
+  }
   return j;
 }
 
@@ -457,18 +605,71 @@ RunRecord run_from_json(const nlohmann::json& j) {
   x.late_cycles = j.at("late_cycles").get<int>();
   r.achieved_rate_per_min = j.at("achieved_rate_per_min").get<double>();
   if (!j.at("alarm").is_null()) x.alarm = j.at("alarm").get<std::string>();
+  if (j.contains("pick")) {
+    const auto& q = j.at("pick");
+    PickFigures p;
+    p.lifted = q.at("lifted").get<bool>();
+    p.broken = q.at("broken").get<bool>();
+    p.released = q.at("released").get<bool>();
+    p.mass_lost_pct = q.at("mass_lost_pct").get<double>();
+    p.pull_out_n = q.at("pull_out_n").get<double>();
+    p.grip_n = q.at("grip_n").get<double>();
+    p.bonds_broken_pct = q.at("bonds_broken_pct").get<double>();
+    p.force_p90_n = q.at("force_p90_n").get<double>();
+    p.overlap_p90_mm = q.at("overlap_p90_mm").get<double>();
+    r.pick = p;
+  }
   return r;
 }
 
 namespace {
 
-RunRecord run_one(const rig::ConfigFolder& config, const Design& d, int run) {
+// One DEM pick as `rowfeed dem --depth D --clamp-start C --seed S` runs it: the packing of
+// seed S (from the cache) with its bonds drawn from S, on HU 2022's path with the drop.
+void run_pick(const RunSetup& s, std::uint64_t seed, plant::dem::PackingCache& cache, RunRecord& out) {
+  namespace dem = plant::dem;
+  dem::PlugSetup setup;
+  setup.params = dem::dem_params_from_json(s.dem_params, "dem.* parameters");
+  setup.packing = cache.get(setup.params, dem::CellGeometry::for_tray(s.test.tray_cells), seed);
+  setup.seedling.moisture_pct = s.pick.moisture_pct;
+  setup.seedling.root_binding = s.pick.root_binding;
+  setup.seedling.height_mm = s.pick.height_mm;
+  setup.seedling.seed = seed;
+  const dem::PickResult p = dem::run_pick(
+      setup, dem::hu2022_conditions(s.test.tray_cells, s.pick.depth_mm, s.pick.clamp_start_mm, s.pick.speed_mm_s));
+  PickFigures f;
+  f.lifted = p.lifted;
+  f.broken = p.broken;
+  f.released = p.released;
+  f.mass_lost_pct = 100.0 * p.mass_lost_fraction;
+  f.pull_out_n = p.pull_out_force_n;
+  f.grip_n = p.grip_force_n;
+  f.bonds_broken_pct = p.root_bonds_total ? 100.0 * p.root_bonds_broken / p.root_bonds_total : 0.0;
+  f.force_p90_n = p.force_p90_n;
+  f.overlap_p90_mm = p.overlap_p90_mm;
+  out.pick = f;
+  // One seedling: S1 not lifted, S2 torn, S3 whole but not off the needles over the cup.
+  SeedRun& x = out.result;
+  x.seed = seed;
+  x.seedlings = 1;
+  x.pick_failures = p.lifted ? 0 : 1;
+  x.broken = p.lifted && p.broken ? 1 : 0;
+  x.drop_failures = p.lifted && !p.broken && !p.released ? 1 : 0;
+  x.success_pct = x.pick_failures + x.broken + x.drop_failures == 0 ? 100.0 : 0.0;
+  out.cells = 1;
+}
+
+RunRecord run_one(const rig::ConfigFolder& config, const Design& d, int run, plant::dem::PackingCache& cache) {
   RunRecord out;
   out.run = run;
   out.point = run / d.request.seeds;
   out.replicate = run % d.request.seeds;
   RunSetup s = setup_for(config, d, out.point);
   s.test.seed = d.seed_of(run);
+  if (d.request.study == Study::dem_pick) {
+    run_pick(s, s.test.seed, cache, out);
+    return out;
+  }
   const rig::RateResult r = rig::run_cycle_test(s.config, s.test, s.rate_per_min);
   out.result = seed_run(s.test.seed, r);
   out.cells = r.cells;
@@ -487,10 +688,12 @@ std::vector<RunRecord> run_range(const rig::ConfigFolder& config, const Design& 
   int done = 0;
   std::exception_ptr error;
   if (progress) progress(0, total);
+  // The pick study's packings: filled once per seed and kept (on disk too) for every point.
+  plant::dem::PackingCache cache(plant::dem::default_packing_cache_dir());
   auto work = [&] {
     for (int k; (k = next++) < total;) {
       try {
-        out[static_cast<std::size_t>(k)] = run_one(config, d, first + k);
+        out[static_cast<std::size_t>(k)] = run_one(config, d, first + k, cache);
       } catch (...) {
         std::lock_guard<std::mutex> lock(m);
         if (!error) error = std::current_exception();

@@ -65,12 +65,26 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
     p.s1 += run.result.pick_failures;
     p.s2 += run.result.broken;
     p.s3 += run.result.drop_failures;
-    p.s_by_replicate.push_back(run.result.success_pct);
+    p.mean_s_pct += run.result.success_pct;
+    p.y_by_replicate.push_back(response_value(d, run));
   }
   for (auto& p : r.points) {
-    if (p.completed > 0) p.mean_s_pct = doe::mean_ci95(p.s_by_replicate).mean;
+    if (p.completed > 0) {
+      p.mean_s_pct /= p.completed;
+      p.mean_y = doe::mean_ci95(p.y_by_replicate).mean;
+    }
     const stats::Interval ci = stats::wilson(p.seedlings - p.s1 - p.s2 - p.s3, p.seedlings);
     p.s_ci = {100 * ci.lo, 100 * ci.hi};
+  }
+  if (d.request.study == Study::dem_pick) {
+    for (const Response& resp : responses(Study::dem_pick)) {
+      std::vector<std::vector<double>> by_point(r.points.size());
+      for (const auto& run : r.runs)
+        if (!run.result.alarm && run.pick)
+          by_point[static_cast<std::size_t>(run.point)].push_back(resp.name == "success_pct" ? run.result.success_pct
+                                                                                             : run.pick->get(resp.name));
+      for (std::size_t p = 0; p < r.points.size(); ++p) r.points[p].figures.push_back(doe::mean_ci95(by_point[p]));
+    }
   }
 
   // Main effects. A level's mean is over every completed run at it; its interval is over
@@ -96,8 +110,9 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
     for (const auto& run : r.runs) {
       const int b = bin_of(run.point);
       if (b < 0 || run.result.alarm) continue;
-      obs[static_cast<std::size_t>(b)].push_back(run.result.success_pct);
-      sum[static_cast<std::size_t>(b)][static_cast<std::size_t>(run.replicate)] += run.result.success_pct;
+      const double y = response_value(d, run);
+      obs[static_cast<std::size_t>(b)].push_back(y);
+      sum[static_cast<std::size_t>(b)][static_cast<std::size_t>(run.replicate)] += y;
       ++got[static_cast<std::size_t>(b)][static_cast<std::size_t>(run.replicate)];
     }
     for (int b = 0; b < bins; ++b) {
@@ -105,13 +120,13 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
       LevelEffect e;
       e.value = fac.uniform ? fac.lo + (fac.hi - fac.lo) * (b + 0.5) / bins : fac.levels[k];
       e.runs = static_cast<int>(obs[k].size());
-      e.s_pct = doe::mean_ci95(obs[k]);
+      e.y = doe::mean_ci95(obs[k]);
       if (!fac.uniform) {
         std::vector<double> per_seed;
         for (int s = 0; s < seeds_n; ++s)
           if (got[k][static_cast<std::size_t>(s)] == points_at[k] && points_at[k] > 0)
             per_seed.push_back(sum[k][static_cast<std::size_t>(s)] / points_at[k]);
-        e.s_pct.half_width = static_cast<int>(per_seed.size()) == seeds_n ? doe::mean_ci95(per_seed).half_width : std::nullopt;
+        e.y.half_width = static_cast<int>(per_seed.size()) == seeds_n ? doe::mean_ci95(per_seed).half_width : std::nullopt;
       }
       r.effects[f].push_back(e);
     }
@@ -123,15 +138,19 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
     std::vector<int> counts;
     for (const auto& f : d.request.factors) counts.push_back(static_cast<int>(f.levels.size()));
     std::vector<double> means;
-    for (const auto& p : r.points) means.push_back(p.mean_s_pct);
+    for (const auto& p : r.points) means.push_back(p.mean_y);
     r.ranges = doe::range_analysis(d.levels, counts, means);
+    // doe::range_analysis calls the largest K best; some responses are damage.
+    if (!response(d.request.study, d.request.response).higher_is_better)
+      for (auto& row : *r.ranges)
+        row.best_level = static_cast<int>(std::min_element(row.k_mean.begin(), row.k_mean.end()) - row.k_mean.begin());
     // ANOVA over every run (the point's levels repeated per seed): one seed is TIAN 2023's
     // method; with more, the residual holds the seed-to-seed scatter.
     doe::LevelTable table;
     std::vector<double> y;
     for (const auto& run : r.runs) {
       table.push_back(d.levels[static_cast<std::size_t>(run.point)]);
-      y.push_back(run.result.success_pct);
+      y.push_back(response_value(d, run));
     }
     r.anova = doe::anova(table, counts, y);
     // Intervals of K and R: the analysis of each seed alone, its spread around the figures.
@@ -141,7 +160,7 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
     std::vector<std::vector<double>> r_seed(nf);
     for (int s = 0; s < seeds && seeds > 1; ++s) {
       std::vector<double> ys;
-      for (const auto& p : r.points) ys.push_back(p.s_by_replicate[static_cast<std::size_t>(s)]);
+      for (const auto& p : r.points) ys.push_back(p.y_by_replicate[static_cast<std::size_t>(s)]);
       const auto rows = doe::range_analysis(d.levels, counts, ys);
       for (std::size_t f = 0; f < nf; ++f) {
         k_seed[f].resize(rows[f].k_sum.size());
@@ -158,17 +177,21 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
       r.range_ci[f] = around((*r.ranges)[f].range, r_seed[f]);
     }
   }
-  if (d.request.kind == Kind::single) {
+  if (d.request.kind == Kind::single || d.request.kind == Kind::hu2022) {
     for (std::size_t f = 0; f < nf; ++f) {
+      // Every point runs the same seeds (common random numbers), so the seed is a block: the
+      // error is the level x seed interaction, without the seed-to-seed scatter.
       doe::LevelTable table;
       std::vector<double> y;
       for (const auto& run : r.runs) {
         const int lv = d.levels[static_cast<std::size_t>(run.point)][f];
         if (lv < 0) continue;
-        table.push_back({lv});
-        y.push_back(run.result.success_pct);
+        table.push_back(seeds > 1 ? std::vector<int>{lv, run.replicate} : std::vector<int>{lv});
+        y.push_back(response_value(d, run));
       }
-      r.single_anova.push_back(doe::anova(table, {static_cast<int>(d.request.factors[f].levels.size())}, y));
+      std::vector<int> counts{static_cast<int>(d.request.factors[f].levels.size())};
+      if (seeds > 1) counts.push_back(seeds);
+      r.single_anova.push_back(doe::anova(table, counts, y));
     }
   }
   return r;
@@ -177,7 +200,7 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
 nlohmann::json to_json(const Report& r) {
   const Design& d = r.design;
   const auto& factors = d.request.factors;
-  nlohmann::json j = {{"design", d.identity()}, {"digest", d.digest()}, {"response", "success_pct"},
+  nlohmann::json j = {{"design", d.identity()}, {"digest", d.digest()}, {"response", d.request.response},
                       {"runs_total", static_cast<int>(r.runs.size())}, {"alarmed_runs", r.alarmed}};
   nlohmann::json runs = nlohmann::json::array();
   for (const auto& run : r.runs) runs.push_back(to_json(run));
@@ -191,15 +214,23 @@ nlohmann::json to_json(const Report& r) {
     points.push_back({{"point", p}, {"values", values}, {"levels", d.levels[static_cast<std::size_t>(p)]},
                       {"completed", s.completed}, {"alarmed", s.alarmed}, {"cells", s.cells},
                       {"seedlings", s.seedlings}, {"s1", s.s1}, {"s2", s.s2}, {"s3", s.s3},
-                      {"success_pct", s.mean_s_pct}, {"success_ci95_pct", {s.s_ci.lo, s.s_ci.hi}}});
+                      {"success_pct", s.mean_s_pct}, {"success_ci95_pct", {s.s_ci.lo, s.s_ci.hi}},
+                      {"response", s.mean_y}});
+    if (!s.figures.empty()) {
+      nlohmann::json fig = nlohmann::json::object();
+      const auto& names = responses(d.request.study);
+      for (std::size_t k = 0; k < names.size(); ++k)
+        fig[names[k].name] = {{"mean", s.figures[k].mean}, {"ci95_half_width", opt_json(s.figures[k].half_width)}};
+      points.back()["pick"] = fig;
+    }
   }
   j["points"] = points;
   nlohmann::json effects = nlohmann::json::array();
   for (std::size_t f = 0; f < factors.size(); ++f) {
     nlohmann::json levels = nlohmann::json::array();
     for (const auto& e : r.effects[f])
-      levels.push_back({{"value", e.value}, {"runs", e.runs}, {"success_pct", e.runs ? nlohmann::json(e.s_pct.mean) : nlohmann::json(nullptr)},
-                        {"ci95_half_width", opt_json(e.s_pct.half_width)}});
+      levels.push_back({{"value", e.value}, {"runs", e.runs}, {"mean", e.runs ? nlohmann::json(e.y.mean) : nlohmann::json(nullptr)},
+                        {"ci95_half_width", opt_json(e.y.half_width)}});
     effects.push_back({{"factor", factors[f].name}, {"levels", levels}});
   }
   j["main_effects"] = effects;
@@ -240,7 +271,7 @@ nlohmann::json to_json(const Report& r) {
   if (!r.single_anova.empty()) {
     nlohmann::json s = nlohmann::json::array();
     for (std::size_t f = 0; f < factors.size(); ++f)
-      if (r.single_anova[f]) s.push_back(anova_json(*r.single_anova[f], {factors[f].name}));
+      if (r.single_anova[f]) s.push_back(anova_json(*r.single_anova[f], {factors[f].name, "seed (block)"}));
     j["single_factor_anova"] = s;
   }
   return j;
@@ -250,7 +281,10 @@ std::string to_csv(const Report& r) {
   const auto& factors = r.design.request.factors;
   std::string out = "run,point,replicate,seed";
   for (const auto& f : factors) out += "," + f.name;
-  out += ",cells,seedlings,s1,s2,s3,success_pct,late_cycles,alarm\n";
+  out += ",cells,seedlings,s1,s2,s3,success_pct,late_cycles,alarm";
+  const bool picks = r.design.request.study == Study::dem_pick;
+  if (picks) out += ",lifted,broken,released,mass_lost_pct,pull_out_n,grip_n,bonds_broken_pct,force_p90_n,overlap_p90_mm";
+  out += "\n";
   for (const auto& run : r.runs) {
     out += std::to_string(run.run) + "," + std::to_string(run.point) + "," + std::to_string(run.replicate) + "," +
            std::to_string(run.result.seed);
@@ -267,6 +301,12 @@ std::string to_csv(const Report& r) {
         if (c == '"') c = '\'';
       out += "\"" + a + "\"";
     }
+    if (picks && run.pick) {
+      const PickFigures& f = *run.pick;
+      out += "," + std::to_string(f.lifted) + "," + std::to_string(f.broken) + "," + std::to_string(f.released);
+      for (double v : {f.mass_lost_pct, f.pull_out_n, f.grip_n, f.bonds_broken_pct, f.force_p90_n, f.overlap_p90_mm})
+        out += "," + fmt("%.6g", v);
+    }
     out += "\n";
   }
   return out;
@@ -281,14 +321,25 @@ std::string format_report(const Report& r) {
   std::string o;
   char b[512];
   auto line = [&o](const std::string& s) { o += s + "\n"; };
+  const bool picks = q.study == Study::dem_pick;
+  const Response& resp = response(q.study, q.response);
+  const std::string y_name = picks ? resp.name + (resp.unit.empty() ? "" : " (" + resp.unit + ")") : "S %";
   const char* what = q.kind == Kind::l9           ? "orthogonal test L9(3^4) (TIAN 2023 Tables 3-5)"
                      : q.kind == Kind::factorial  ? "full factorial"
                      : q.kind == Kind::single     ? "one factor at a time (TIAN 2023 Fig. 11 style)"
+                     : q.kind == Kind::hu2022     ? "HU 2022's depth x clamp-start study (Figs. 16-21), one factor at a time"
                                                   : "Monte-Carlo, uniform draws";
-  std::snprintf(b, sizeof b, "sweep %s: %s, %d points x %d seed%s = %d runs; %d-cell default tray, %d tray%s a run at %g/min, seeds %llu..%llu, plug model %s",
-                d.digest().c_str(), what, d.points(), q.seeds, q.seeds > 1 ? "s" : "", d.runs(), q.tray_cells, q.trays, q.trays > 1 ? "s" : "",
-                q.rate_per_min, static_cast<unsigned long long>(q.base_seed),
-                static_cast<unsigned long long>(q.base_seed + static_cast<std::uint64_t>(q.seeds) - 1), q.plug.c_str());
+  if (picks)
+    std::snprintf(b, sizeof b, "sweep %s: %s, %d points x %d seed%s = %d runs; one DEM pick a run on HU 2022's claw path (with the drop), %d-cell tray, seeds %llu..%llu; response %s, %s is better",
+                  d.digest().c_str(), what, d.points(), q.seeds, q.seeds > 1 ? "s" : "", d.runs(), q.tray_cells,
+                  static_cast<unsigned long long>(q.base_seed),
+                  static_cast<unsigned long long>(q.base_seed + static_cast<std::uint64_t>(q.seeds) - 1), y_name.c_str(),
+                  resp.higher_is_better ? "higher" : "lower");
+  else
+    std::snprintf(b, sizeof b, "sweep %s: %s, %d points x %d seed%s = %d runs; %d-cell default tray, %d tray%s a run at %g/min, seeds %llu..%llu, plug model %s",
+                  d.digest().c_str(), what, d.points(), q.seeds, q.seeds > 1 ? "s" : "", d.runs(), q.tray_cells, q.trays, q.trays > 1 ? "s" : "",
+                  q.rate_per_min, static_cast<unsigned long long>(q.base_seed),
+                  static_cast<unsigned long long>(q.base_seed + static_cast<std::uint64_t>(q.seeds) - 1), q.plug.c_str());
   line(b);
   for (std::size_t f = 0; f < nf; ++f) {
     std::string levels;
@@ -325,8 +376,44 @@ std::string format_report(const Report& r) {
     if (tian) row += fmt("%11.2f", kTian2023Table3[p]);
     line(row);
   }
-  line("S1 not picked, S2 broken plug, S3 missed the cup; S % = success over the seedlings present" +
-       std::string(tian ? "; TIAN η % is over all cells of its two trays" : ""));
+  line(picks ? "a pick is one seedling: S1 not lifted, S2 torn (mass lost over the broken threshold), S3 lifted whole but "
+              "still on the needles when the drop ended"
+            : "S1 not picked, S2 broken plug, S3 missed the cup; S % = success over the seedlings present" +
+                  std::string(tian ? "; TIAN η % is over all cells of its two trays" : ""));
+  if (picks) {
+    // Every figure of the picks, as HU 2022 reads them off its Figs. 16-21.
+    const auto& names = responses(Study::dem_pick);
+    line("");
+    line("pick figures per point: mean [95 % t interval over the seeds]");
+    std::string h = "point";
+    for (std::size_t f = 0; f < nf; ++f) h += std::string(8 - 1, ' ') + letter(f);
+    for (const auto& n : names)
+      if (n.name != "success_pct") {
+        std::snprintf(b, sizeof b, "  %22s", (n.name).c_str());
+        h += b;
+      }
+    line(h);
+    for (int p = 0; p < d.points(); ++p) {
+      const PointSummary& s = r.points[static_cast<std::size_t>(p)];
+      std::string row = fmt("%5.0f", p + 1.0);
+      for (std::size_t f = 0; f < nf; ++f) {
+        const auto& v = d.values[static_cast<std::size_t>(p)][f];
+        row += v ? fmt("%8.4g", *v) : std::string("       -");
+      }
+      for (std::size_t k = 0; k < names.size(); ++k) {
+        if (names[k].name == "success_pct") continue;
+        const doe::MeanCi& m = s.figures[k];
+        // Every pick figure is >= 0 (percentages also <= 100).
+        const double hi = m.half_width ? m.mean + *m.half_width : m.mean;
+        std::string cell = fmt("%.4g", m.mean) + (m.half_width ? " [" + fmt("%.3g", std::max(0.0, m.mean - *m.half_width)) + ", " +
+                                                                    fmt("%.3g", names[k].unit == "%" ? std::min(100.0, hi) : hi) + "]"
+                                                               : std::string());
+        std::snprintf(b, sizeof b, "  %22s", cell.c_str());
+        row += b;
+      }
+      line(row);
+    }
+  }
 
   if (r.alarmed) {
     for (const auto& run : r.runs)
@@ -344,7 +431,7 @@ std::string format_report(const Report& r) {
     const int w = q.seeds > 1 ? 15 : 9;
     line("");
     line("range analysis" + std::string(tian ? " (TIAN 2023 Table 4)" : "") +
-         ": K_i = sum of S % over the points at level i, R = max K - min K" +
+         ": K_i = sum of " + y_name + " over the points at level i, R = max K - min K" +
          (q.seeds > 1 ? ", ± the 95 % interval from the per-seed analyses" : ""));
     std::string h = "factor                             ";
     for (std::size_t i = 0; i < lmax; ++i) h += std::string(static_cast<std::size_t>(w) - 2, ' ') + "K" + std::to_string(i + 1);
@@ -410,8 +497,8 @@ std::string format_report(const Report& r) {
   }
   // Main effects.
   line("");
-  line(q.kind == Kind::montecarlo ? "main effects: mean S % of the runs in each quarter of a factor's range [95 % t interval over them] (runs)"
-                                  : "main effects: mean S % of the runs at each level [95 % t interval over the seeds] (runs)");
+  line(q.kind == Kind::montecarlo ? "main effects: mean " + y_name + " of the runs in each quarter of a factor's range [95 % t interval over them] (runs)"
+                                  : "main effects: mean " + y_name + " of the runs at each level [95 % t interval over the seeds] (runs)");
   for (std::size_t f = 0; f < nf; ++f) {
     std::string row = letter(f) + " " + factors[f].name + ":";
     for (const auto& e : r.effects[f]) {
@@ -420,10 +507,13 @@ std::string format_report(const Report& r) {
         row += "-";
         continue;
       }
-      row += fmt("%.2f", e.s_pct.mean);
-      if (e.s_pct.half_width)
-        row += " [" + fmt("%.2f", std::max(0.0, e.s_pct.mean - *e.s_pct.half_width)) + ", " +
-               fmt("%.2f", std::min(100.0, e.s_pct.mean + *e.s_pct.half_width)) + "]";  // S % is in [0, 100]
+      // Percentages are in [0, 100]; forces and overlaps are not below 0.
+      const bool pct = resp.unit == "%";
+      const char* f4 = picks ? "%.4g" : "%.2f";
+      row += fmt(f4, e.y.mean);
+      if (e.y.half_width)
+        row += " [" + fmt(f4, std::max(0.0, e.y.mean - *e.y.half_width)) + ", " +
+               fmt(f4, pct ? std::min(100.0, e.y.mean + *e.y.half_width) : e.y.mean + *e.y.half_width) + "]";
       row += " (" + std::to_string(e.runs) + ")";
     }
     line(row);
@@ -431,10 +521,10 @@ std::string format_report(const Report& r) {
       const auto& a = *r.single_anova[f];
       const auto& x = a.factors.front();
       if (x.f)
-        line("    one-way ANOVA: F(" + std::to_string(x.df) + ", " + std::to_string(a.df_error) + ") = " + fmt("%.2f", *x.f) +
+        line("    ANOVA, seeds as blocks: F(" + std::to_string(x.df) + ", " + std::to_string(a.df_error) + ") = " + fmt("%.2f", *x.f) +
              ", p " + (*x.p < 1e-4 ? std::string("< 0.0001") : "= " + fmt("%.4f", *x.p)) + " " + doe::significance(x.p));
       else
-        line("    one-way ANOVA: no F with one seed (use --seeds 2 or more)");
+        line("    ANOVA: no F with one seed (use --seeds 2 or more)");
     }
   }
   if (q.seeds == 1 && q.kind != Kind::montecarlo) line("intervals on K, R and the main effects need --seeds 2 or more");
@@ -445,21 +535,23 @@ std::vector<std::pair<std::string, std::string>> effect_svgs(const Report& r) {
   std::vector<std::pair<std::string, std::string>> out;
   const auto& factors = r.design.request.factors;
   for (std::size_t f = 0; f < factors.size(); ++f) {
+    const Response& resp = response(r.design.request.study, r.design.request.response);
     Series mean;
-    mean.label = "mean S %";
+    mean.label = "mean " + resp.name;
     mean.colour = "#1f77b4";
     Series dots = mean;
     dots.label = "95 % interval";
     dots.markers = true;
     for (const auto& e : r.effects[f]) {
       if (!e.runs) continue;
-      mean.points.emplace_back(e.value, e.s_pct.mean);
-      dots.points.emplace_back(e.value, e.s_pct.mean);
-      const double h = e.s_pct.half_width.value_or(0.0);
-      dots.y_err.emplace_back(e.s_pct.mean - h, e.s_pct.mean + h);
+      mean.points.emplace_back(e.value, e.y.mean);
+      dots.points.emplace_back(e.value, e.y.mean);
+      const double h = e.y.half_width.value_or(0.0);
+      dots.y_err.emplace_back(e.y.mean - h, e.y.mean + h);
     }
     Panel panel;
-    panel.y_label = "success S (%)";
+    panel.y_label = resp.name == "success_pct" ? std::string("success S (%)")
+                                               : resp.name + (resp.unit.empty() ? "" : " (" + resp.unit + ")");
     panel.series = {mean, dots};
     const std::string u = unit_of(factors[f].name);
     Chart chart;

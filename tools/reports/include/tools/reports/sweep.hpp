@@ -1,8 +1,9 @@
 #pragma once
-/// \file `rowfeed sweep` and `rowfeed merge`: parameter studies over the cycle test. A design
-/// (TIAN 2023's L9(3^4) orthogonal test, a full factorial, one-factor-at-a-time sweeps as in
-/// TIAN 2023 Fig. 11, or Monte-Carlo draws) names factors from one checked table of
-/// parameters; each run is one rig::run_cycle_test. Runs are numbered, and run k is design
+/// \file `rowfeed sweep` and `rowfeed merge`: parameter studies. A design (TIAN 2023's L9(3^4)
+/// orthogonal test, a full factorial, one-factor-at-a-time sweeps as in TIAN 2023 Fig. 11 or
+/// HU 2022 Figs. 16-21, or Monte-Carlo draws) names factors from one checked table of
+/// parameters; each run is one rig::run_cycle_test (the cycle-test study) or one DEM pick on
+/// HU 2022's claw path (the pick study). Runs are numbered, and run k is design
 /// point k / seeds with replicate k % seeds, seed base_seed + replicate (every point sees the
 /// same seeds: common random numbers, so differences between points come from the factors).
 /// A shard is a contiguous block of run numbers; its part file ends with a trailer line
@@ -27,13 +28,52 @@
 
 namespace rowfeed::tools::sweep {
 
+/// What one run of a study is.
+enum class Study {
+  cycle_test,  ///< a cycle test of the machine (firmware, plant, the --plug model): S1-S3, S %
+  dem_pick,    ///< one DEM pick of a plug on HU 2022's claw path (plant::dem::run_pick)
+};
+/// "cycletest", "pick".
+const char* to_string(Study s);
+/// Throws ConfigError naming --study.
+Study parse_study(const std::string& text);
+
+/// One figure of a run that a study's analysis (range analysis, ANOVA, main effects) can take
+/// as its response.
+struct Response {
+  std::string name;  ///< e.g. "force_p90_n"
+  std::string unit;
+  bool higher_is_better = true;  ///< decides the "best" level of a range analysis
+  std::string about;
+};
+/// The responses of a study (the cycle test: success_pct only).
+const std::vector<Response>& responses(Study s);
+/// Throws ConfigError naming the study's responses.
+const Response& response(Study s, const std::string& name);
+
+/// The conditions of one DEM pick on HU 2022's path (its Table 3 claw; SPEC §3). Defaults:
+/// HU 2022's best condition, depth 34 mm with the needles closing from 4 mm, entering at its
+/// mean 280 mm/s, a nominal seedling at 40 % moisture (as `rowfeed dem`).
+struct PickConditions {
+  double depth_mm = 34.0;
+  double clamp_start_mm = 4.0;
+  double speed_mm_s = 280.0;
+  double moisture_pct = 40.0;
+  double root_binding = 1.0;
+  double height_mm = 50.0;
+};
+
 /// What one run is built from: a copy of the configuration folder, the cycle test's options,
-/// the rate, and the edits to the recipe (applied in the parameter table's order).
+/// the rate, and the edits to the recipe (applied in the parameter table's order); a pick
+/// study's conditions; DemParams keys the dem.* parameters set (JSON, merged over the
+/// defaults; the cycle test with --plug dem passes them to its plug model).
 struct RunSetup {
   rig::ConfigFolder config;
   rig::CycleTestOptions test;
   double rate_per_min = 24.0;
   std::vector<std::function<void(sequences::Recipe&)>> recipe_edits;
+  PickConditions pick;
+  nlohmann::json dem_params = nlohmann::json::object();
 };
 
 /// A parameter a factor may vary, by name, with its unit and the range its configuration
@@ -45,6 +85,10 @@ struct Parameter {
   std::vector<double> allowed;  ///< only these values (tray.cells); empty: any in [min, max]
   std::string about;
   std::function<void(RunSetup&, double)> apply;
+  /// The studies it means something in (a pick has no recipe or rate; a cycle test no
+  /// pick.* conditions).
+  bool in_cycle_test = true, in_pick = false;
+  bool integer = false;  ///< whole numbers only (dem.target_particles)
   /// "" or why `value` is refused (names the parameter, the value and the range).
   std::string check(double value) const;
 };
@@ -66,13 +110,17 @@ Factor parse_factor(const std::string& text);
 /// "NAME=V" (a fixed setting of every run, --set).
 std::pair<std::string, double> parse_setting(const std::string& text);
 
-enum class Kind { l9, factorial, single, montecarlo };
+/// hu2022: HU 2022's depth x clamp-start study (Figs. 16-21), a one-factor-at-a-time design of
+/// DEM picks: depth 32/34/36 mm with clamp start 4 mm, clamp start 2/4/6 mm at depth 34 mm.
+enum class Kind { l9, factorial, single, montecarlo, hu2022 };
 const char* to_string(Kind k);
-/// "L9", "factorial", "single", "montecarlo"; throws ConfigError.
+/// "L9", "factorial", "single", "montecarlo", "hu2022"; throws ConfigError.
 Kind parse_kind(const std::string& text);
 
 struct DesignRequest {
   Kind kind = Kind::factorial;
+  Study study = Study::cycle_test;  ///< hu2022: always the pick study
+  std::string response = "success_pct";  ///< a responses(study) name
   std::vector<Factor> factors;  ///< L9: empty for TIAN 2023's four factors, or 1-4 of 3 levels
   /// Applied to every run; in a single-factor design a factor's value while another is swept.
   std::vector<std::pair<std::string, double>> fixed;
@@ -118,14 +166,32 @@ RunSetup setup_for(const rig::ConfigFolder& config, const Design& d, int point);
 /// Checks every point's setup before anything runs.
 void check_design(const rig::ConfigFolder& config, const Design& d);
 
+/// What a DEM pick gives (plant::dem::PickResult, in the sweep's units).
+struct PickFigures {
+  bool lifted = false, broken = false, released = false;
+  double mass_lost_pct = 0;      ///< plug mass not in the lifted main cluster, %
+  double pull_out_n = 0;         ///< peak upward force of the needles while lifting, N
+  double grip_n = 0;             ///< mean horizontal squeeze of one finger at grip, N
+  double bonds_broken_pct = 0;   ///< root bonds broken of those made, %
+  double force_p90_n = 0;        ///< inter-particle normal force at grip, 90th percentile, N
+  double overlap_p90_mm = 0;     ///< inter-particle overlap at grip, 90th percentile, mm
+  /// The figure a Response names (not success_pct); throws std::out_of_range.
+  double get(const std::string& name) const;
+};
+
 /// One run's outcome: its place in the design and the figures a seed study keeps of a run
-/// (seed, alarm, seedlings, S1-S3, S % over the seedlings present), with the cells picked.
+/// (seed, alarm, seedlings, S1-S3, S % over the seedlings present), with the cells picked. A
+/// pick is one seedling: S1 not lifted, S2 broken, S3 lifted whole but still on the needles
+/// when the drop phase ended; and its figures in `pick`.
 struct RunRecord {
   int run = 0, point = 0, replicate = 0;
   SeedRun result;
   int cells = 0;
   double achieved_rate_per_min = 0;
+  std::optional<PickFigures> pick;
 };
+/// The run's value of the design's response.
+double response_value(const Design& d, const RunRecord& r);
 nlohmann::json to_json(const RunRecord& r);
 RunRecord run_from_json(const nlohmann::json& j);
 
@@ -166,7 +232,11 @@ struct PointSummary {
   int cells = 0, seedlings = 0, s1 = 0, s2 = 0, s3 = 0;  ///< pooled over completed runs
   double mean_s_pct = 0;       ///< mean over completed runs of S %
   stats::Interval s_ci{0, 1};  ///< 95 % Wilson interval of the pooled S, %
-  std::vector<double> s_by_replicate;  ///< per completed replicate, in replicate order
+  /// The response per completed replicate, in replicate order (the cycle test: S %).
+  std::vector<double> y_by_replicate;
+  double mean_y = 0;  ///< their mean
+  /// Pick study: every responses() figure's mean with its 95 % t interval over the seeds.
+  std::vector<doe::MeanCi> figures;
 };
 
 /// A value with its 95 % interval half-width (absent: one seed only, or nothing to vary).
@@ -179,7 +249,7 @@ struct Estimate {
 struct LevelEffect {
   double value = 0;  ///< the level's parameter value (Monte-Carlo: the bin's centre)
   int runs = 0;
-  doe::MeanCi s_pct;
+  doe::MeanCi y;  ///< of the response
 };
 
 struct Report {
