@@ -95,6 +95,7 @@ numbers)
   expect 2 "--rates: item 2 of '16,,20': expected a number in [0.5, 120] /min, got an empty value" \
     "$B" cycletest --rates 16,,20
   expect 2 "--rates: item 1 of '200': 200 not in [0.5, 120] /min" "$B" cycletest --rates 200
+  expect 2 "--rates: item 1 of '0x18': '0x18' is not a decimal number" "$B" cycletest --rates 0x18
   expect 2 "--rates: item 2 of '16,fast': 'fast' is not a number" "$B" cycletest --rates 16,fast
   expect 2 "--seed: '-1' is not a seed" "$B" cycletest --seed -1
   expect 2 "--seed: '18446744073709551616' is not a seed" "$B" cycletest --seed 18446744073709551616

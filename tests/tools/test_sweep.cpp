@@ -155,6 +155,7 @@ TEST_CASE("sweep parameters: unknown names, values out of range, duplicates refu
   CHECK_THROWS_WITH(sweep::parse_factor("recipe.insertion_depth_mm=36,36"), Catch::Contains("given twice"));
   CHECK_THROWS_WITH(sweep::parse_factor("recipe.insertion_depth_mm=uniform:40:36"), Catch::Contains("LO must be below HI"));
   CHECK_THROWS_WITH(sweep::parse_factor("recipe.insertion_depth_mm=nan"), Catch::Contains("not a finite number"));
+  CHECK_THROWS_WITH(sweep::parse_factor("recipe.insertion_depth_mm=0x24"), Catch::Contains("level '0x24' is not a number"));
   CHECK_THROWS_WITH(sweep::parse_factor("=1"), Catch::Contains("expected NAME=VALUES"));
   sweep::DesignRequest r;
   r.kind = sweep::Kind::factorial;

@@ -27,6 +27,9 @@ std::string unit_text(const std::string& unit) { return unit.empty() ? "" : " " 
 std::string check_number(const std::string& text, double min, double max, const std::string& unit, double* out) {
   const std::string range = "[" + fmt(min) + ", " + fmt(max) + "]" + unit_text(unit);
   if (text.empty()) return "expected a number in " + range + ", got an empty value";
+  // Decimal only: strtod would also take hexadecimal (0x18 = 24).
+  if (text.find_first_of("xX") != std::string::npos)
+    return "'" + text + "' is not a decimal number (expected one in " + range + ")";
   char* end = nullptr;
   errno = 0;
   const double x = std::strtod(text.c_str(), &end);

@@ -242,7 +242,9 @@ namespace {
 
 // A number as the whole text, or nullopt.
 std::optional<double> parse_number(const std::string& t) {
-  if (t.empty() || t.find_first_of(" \t") != std::string::npos) return std::nullopt;
+  // Decimal only: strtod would also take hexadecimal (0x18); nan and inf are read, and the
+  // range check names them.
+  if (t.empty() || t.find_first_of(" \txX") != std::string::npos) return std::nullopt;
   char* end = nullptr;
   const double v = std::strtod(t.c_str(), &end);
   if (end == t.c_str() || *end != '\0') return std::nullopt;
