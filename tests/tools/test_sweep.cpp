@@ -357,7 +357,17 @@ TEST_CASE("sweep pick study: hu2022 is HU 2022's five conditions, parameters out
   c.factors = {sweep::parse_factor("dem.wall_pull_off_n=0.1,0.2")};
   refused(c, "a parameter of the DEM plug, not of --plug analytic");
   c.plug = "dem";
-  CHECK_NOTHROW(sweep::make_design(c));
+  // The cycle test's DEM plug gets them as its inline parameters (over --dem-params' file).
+  const auto cd = sweep::make_design(c);
+  CHECK(sweep::setup_for(config, cd, 1).config.plug_source.params.at("wall_pull_off_n").get<double>() == 0.2);
+  c.factors = {sweep::parse_factor("dem.cohesion_j_m3=1e4,2e4")};
+  CHECK(sweep::setup_for(config, sweep::make_design(c), 0).config.plug_source.params.at("particle_particle")
+            .at("cohesion_j_m3").get<double>() == 1e4);
+  // ... and its reader checks them (target_particles must be 10 or more).
+  rowfeed::plant::PlugModelSource src;
+  src.params = {{"target_particles", 5}};
+  CHECK_THROWS_WITH(rowfeed::rig::plug_models().make("dem", src), Catch::Contains("target_particles"));
+  CHECK_THROWS_WITH(rowfeed::rig::plug_models().make("analytic", src), Catch::Contains("takes no parameters"));
   CHECK_THROWS_WITH(sweep::parse_factor("dem.target_particles=150.5,200"), Catch::Contains("not a whole number"));
   // A clamp start below the depth is a path hu2022_path cannot make: refused before a run.
   sweep::DesignRequest bad = r;
