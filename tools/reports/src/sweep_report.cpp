@@ -32,6 +32,19 @@ bool is_tian_l9(const Design& d) {
 
 std::string unit_of(const std::string& name) { return parameter(name).unit; }
 
+// A point's number and factor values ("-": at its base value), under point_heads().
+std::string point_columns(const Design& d, int p) {
+  std::string row = fmt("%5.0f", p + 1.0);
+  for (const auto& v : d.values[static_cast<std::size_t>(p)]) row += v ? fmt("%8.4g", *v) : std::string("       -");
+  return row;
+}
+
+std::string point_heads(std::size_t factors) {
+  std::string head = "point";
+  for (std::size_t f = 0; f < factors; ++f) head += std::string(8 - 1, ' ') + letter(f);
+  return head;
+}
+
 nlohmann::json opt_json(const std::optional<double>& v) {
   return v && std::isfinite(*v) ? nlohmann::json(*v) : nlohmann::json(nullptr);
 }
@@ -353,8 +366,7 @@ std::string format_report(const Report& r) {
   for (const auto& [name, v] : q.fixed) line("  fixed: " + name + " = " + fmt("%g", v));
 
   // The run table.
-  std::string head = "point";
-  for (std::size_t f = 0; f < nf; ++f) head += std::string(8 - 1, ' ') + letter(f);
+  std::string head = point_heads(nf);
   head += "  runs  cells seedlings     S1     S2     S3      S %  [95 % interval]";
   if (r.alarmed) head += "  alarm";
   if (tian) head += "   TIAN η %";
@@ -364,11 +376,7 @@ std::string format_report(const Report& r) {
   line(head);
   for (int p = 0; p < d.points(); ++p) {
     const PointSummary& s = r.points[static_cast<std::size_t>(p)];
-    std::string row = fmt("%5.0f", p + 1.0);
-    for (std::size_t f = 0; f < nf; ++f) {
-      const auto& v = d.values[static_cast<std::size_t>(p)][f];
-      row += v ? fmt("%8.4g", *v) : std::string("       -");
-    }
+    std::string row = point_columns(d, p);
     std::snprintf(b, sizeof b, "  %4d  %5d %9d %6d %6d %6d %8.2f  [%5.2f, %6.2f]", s.completed, s.cells, s.seedlings,
                   s.s1, s.s2, s.s3, s.mean_s_pct, s.s_ci.lo, s.s_ci.hi);
     row += b;
@@ -385,8 +393,7 @@ std::string format_report(const Report& r) {
     const auto& names = responses(Study::dem_pick);
     line("");
     line("pick figures per point: mean [95 % t interval over the seeds]");
-    std::string h = "point";
-    for (std::size_t f = 0; f < nf; ++f) h += std::string(8 - 1, ' ') + letter(f);
+    std::string h = point_heads(nf);
     for (const auto& n : names)
       if (n.name != "success_pct") {
         std::snprintf(b, sizeof b, "  %22s", (n.name).c_str());
@@ -395,11 +402,7 @@ std::string format_report(const Report& r) {
     line(h);
     for (int p = 0; p < d.points(); ++p) {
       const PointSummary& s = r.points[static_cast<std::size_t>(p)];
-      std::string row = fmt("%5.0f", p + 1.0);
-      for (std::size_t f = 0; f < nf; ++f) {
-        const auto& v = d.values[static_cast<std::size_t>(p)][f];
-        row += v ? fmt("%8.4g", *v) : std::string("       -");
-      }
+      std::string row = point_columns(d, p);
       for (std::size_t k = 0; k < names.size(); ++k) {
         if (names[k].name == "success_pct") continue;
         const doe::MeanCi& m = s.figures[k];
