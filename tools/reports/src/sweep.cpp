@@ -334,11 +334,17 @@ nlohmann::json Design::identity() const {
   }
   nlohmann::json fixed = nlohmann::json::array();
   for (const auto& [name, v] : r.fixed) fixed.push_back({{"name", name}, {"value", v}});
-  return {{"design", to_string(r.kind)}, {"study", to_string(r.study)}, {"response", r.response},
-          {"factors", factors},  {"fixed", fixed},
+  nlohmann::json j = {{"design", to_string(r.kind)}, {"factors", factors},  {"fixed", fixed},
           {"seeds", r.seeds},           {"base_seed", r.base_seed}, {"tray_cells", r.tray_cells},
           {"trays", r.trays},           {"rate_per_min", r.rate_per_min}, {"plug", r.plug},
           {"mc_runs", r.mc_runs},       {"config_digest", r.config_digest}, {"points", points()}};
+  // A cycle-test study of S % has no study or response keys: its designs, digests and part
+  // files are those of the versions before the pick study.
+  if (r.study != Study::cycle_test || r.response != "success_pct") {
+    j["study"] = to_string(r.study);
+    j["response"] = r.response;
+  }
+  return j;
 }
 
 std::string Design::digest() const { return hex16(fnv1a(identity().dump())); }
@@ -467,8 +473,8 @@ Design design_from_identity(const nlohmann::json& j) {
   try {
     DesignRequest r;
     r.kind = parse_kind(j.at("design").get<std::string>());
-    r.study = parse_study(j.at("study").get<std::string>());
-    r.response = j.at("response").get<std::string>();
+    r.study = parse_study(j.value("study", std::string("cycletest")));
+    r.response = j.value("response", std::string("success_pct"));
     const bool preset = r.kind == Kind::hu2022;  // make_design puts its factors back
     for (const auto& f : j.at("factors")) {
       if (preset) break;
