@@ -551,6 +551,9 @@ RunSetup setup_for(const rig::ConfigFolder& config, const Design& d, int point) 
     throw ConfigError(where + ": " + e.what());
   }
   if (r.study == Study::dem_pick) {
+    if (s.pick.clamp_start_mm > s.pick.depth_mm)
+      throw ConfigError(where + ": pick.clamp_start_mm " + num(s.pick.clamp_start_mm) +
+                        " mm is deeper than pick.depth_mm " + num(s.pick.depth_mm) + " mm (the needles close on the way in)");
     try {
       (void)plant::dem::hu2022_path(s.pick.depth_mm, s.pick.clamp_start_mm, s.pick.speed_mm_s);
     } catch (const ConfigError& e) {
