@@ -1,7 +1,12 @@
 #include "rig/production_log.hpp"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/file.h>
+#include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <map>
 
@@ -144,6 +149,12 @@ ProductionLog::ProductionLog(const std::string& path, const LogIdentity& id, boo
     throw ProductionLogError(path + ": is not a regular file");
   db_ = open_db(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   try {
+    // Two controllers on one log would interleave their commits and resume each other's
+    // rows. flock is separate from SQLite's own fcntl locks, and a killed process loses it.
+    lock_fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (lock_fd_ < 0) throw ProductionLogError(path + ": cannot open: " + std::strerror(errno));
+    if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0)
+      throw ProductionLogError(path + ": another controller is running on this log (it is locked); it is left as it is");
     const auto want = identity_meta(id);
     bool fresh = !exists || std::filesystem::file_size(path, ec) == 0;
     if (!fresh) {
@@ -180,11 +191,15 @@ ProductionLog::ProductionLog(const std::string& path, const LogIdentity& id, boo
     }
   } catch (...) {
     sqlite3_close(db_);
+    if (lock_fd_ >= 0) ::close(lock_fd_);
     throw;
   }
 }
 
-ProductionLog::~ProductionLog() { sqlite3_close(db_); }
+ProductionLog::~ProductionLog() {
+  sqlite3_close(db_);
+  ::close(lock_fd_);
+}
 
 void ProductionLog::exec(const char* sql) {
   char* err = nullptr;

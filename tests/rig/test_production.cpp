@@ -254,3 +254,26 @@ TEST_CASE("alarms are logged as raised and cleared, and a restart clears what wa
   CHECK(last["ESTOP"] == "clear");
   CHECK(last[name] == "clear");  // the program clears a supervision alarm as it stops
 }
+
+TEST_CASE("a second controller on a log in use is refused, and the file is free again once the first stops",
+          "[production]") {
+  const fs::path f = fresh_file("locked.db");
+  auto first = options(f);
+  bool tried = false;
+  first.after_scan = [&](hal::Duration now, const sequences::FeederProgram&) {
+    if (!tried && now >= hal::from_seconds(5.0)) {
+      tried = true;
+      const std::string before = bytes(f);
+      CHECK_THROWS_WITH(rig::run_production(test::config(), options(f)), Catch::Contains("another controller"));
+      auto cold = options(f);
+      cold.cold = true;  // not even a cold start clears a log in use
+      CHECK_THROWS_WITH(rig::run_production(test::config(), cold), Catch::Contains("another controller"));
+      CHECK(bytes(f) == before);
+    }
+    if (now >= hal::from_seconds(10.0)) throw Stop{};
+  };
+  CHECK_THROWS_AS(rig::run_production(test::config(), first), Stop);
+  CHECK(tried);
+  const auto res = rig::run_production(test::config(), options(f));  // the first has let go
+  CHECK(res.warm);
+}

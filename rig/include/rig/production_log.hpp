@@ -86,7 +86,9 @@ class ProductionLog {
   static constexpr int kFormat = 1;
   /// Opens or creates `path`. A new or `cold` file gets `id` (cold: the log and the retained
   /// data of an existing RowFeed log are cleared in one transaction). A warm open checks the
-  /// format and that `id` matches. Throws ProductionLogError (nothing written) otherwise.
+  /// format and that `id` matches. One controller at a time: the file is locked (flock) while
+  /// the object lives; a second one is refused. Throws ProductionLogError (nothing written)
+  /// otherwise.
   ProductionLog(const std::string& path, const LogIdentity& id, bool cold);
   ~ProductionLog();
   ProductionLog(const ProductionLog&) = delete;
@@ -111,6 +113,7 @@ class ProductionLog {
   void exec(const char* sql);
   void fail(const std::string& what) const;
   sqlite3* db_ = nullptr;
+  int lock_fd_ = -1;  ///< holds the flock; the kernel drops it when the process dies
   std::string path_;
 };
 
