@@ -63,7 +63,7 @@ const StepperState& Stepper::step(double dt_s, const StepperInputs& in) {
   const double w = state_.speed_rad_s;
   // Load angle reduced to (-pi, pi] first: cheap and exact trig even for a rotor far behind.
   const double raw_el = teeth * (cmd_angle - state_.angle_rad);
-  const double load_el = raw_el - two_pi * std::nearbyint(raw_el * per_two_pi);
+  const double load_el = raw_el - two_pi * detail::nearest_whole(raw_el * per_two_pi);
   double torque = 0.0;
   const double tp = pullout_torque_n_m(w);
   if (in.enabled) {
@@ -80,7 +80,7 @@ const StepperState& Stepper::step(double dt_s, const StepperInputs& in) {
   state_.angle_rad += state_.speed_rad_s * dt_s;
 
   const double after = teeth * (cmd_angle - state_.angle_rad);
-  const double slips = std::nearbyint(after * per_two_pi);
+  const double slips = detail::nearest_whole(after * per_two_pi);
   state_.commanded_angle_rad = cmd_angle;
   state_.load_angle_el_rad = after - two_pi * slips;
   state_.motor_torque_n_m = torque;

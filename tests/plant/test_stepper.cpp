@@ -115,3 +115,21 @@ TEST_CASE("the stepper's inline sin and cos agree with libm's", "[stepper]") {
     CHECK(sc.cos == Approx(std::cos(x)).margin(1e-14));
   }
 }
+
+TEST_CASE("the stepper's rounding without libm is nearbyint's, bit for bit", "[stepper]") {
+  using rowfeed::plant::detail::nearest_whole;
+  int differ = 0;
+  for (int i = -400000; i <= 400000; ++i) {
+    const double x = i * 0.00125;  // ties (k + 0.5) every 400 values, both signs
+    if (std::signbit(nearest_whole(x)) != std::signbit(std::nearbyint(x)) || nearest_whole(x) != std::nearbyint(x))
+      ++differ;
+  }
+  CHECK(differ == 0);
+  for (double x : {0.5, 1.5, 2.5, -0.5, -1.5, -2.5, 0.49999999999999994, -0.49999999999999994, 4503599627370495.5,
+                   0x1p51 - 0.5, 0x1p51, 1e300, -1e300, 0.0, -0.0}) {
+    INFO("x = " << x);
+    CHECK(nearest_whole(x) == std::nearbyint(x));
+  }
+  CHECK(std::isnan(nearest_whole(std::nan(""))));
+  CHECK(nearest_whole(INFINITY) == INFINITY);
+}

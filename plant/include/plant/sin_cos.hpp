@@ -10,12 +10,23 @@ struct SinCos {
   double sin, cos;
 };
 
+/// std::nearbyint(x) in the default rounding mode (to nearest, ties to even), bit for bit,
+/// without the libm call (x86-64 before SSE4.1 has no rounding instruction): adding and
+/// subtracting 1.5 * 2^52 leaves the nearest whole number for |x| < 2^51; done on |x| and
+/// given x's sign back, so that -0.3 gives -0.0 as nearbyint does.
+inline double nearest_whole(double x) {
+  constexpr double shift = 0x1.8p52;
+  const double a = std::fabs(x);
+  if (!(a < 0x1p51)) return std::nearbyint(x);  // large, inf or nan
+  return std::copysign((a + shift) - shift, x);
+}
+
 /// sin and cos of x_rad, |x_rad| <= ~1e5 (a two-part pi/2 reduction).
 inline SinCos sin_cos(double x_rad) {
   constexpr double two_over_pi = 6.36619772367581382433e-01;
   constexpr double pio2_hi = 1.57079632673412561417e+00;
   constexpr double pio2_lo = 6.07710050650619224932e-11;
-  const double k = std::nearbyint(x_rad * two_over_pi);
+  const double k = nearest_whole(x_rad * two_over_pi);
   const double r = (x_rad - k * pio2_hi) - k * pio2_lo;
   const double z = r * r;
   const double s = r + r * z *
