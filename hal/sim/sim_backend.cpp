@@ -69,14 +69,16 @@ constexpr CommandSignal kCommands[] = {
 struct AxisSignal {
   const char* name;
   std::int64_t plant::MachineCommands::*steps;
+  double plant::MachineCommands::*offset;
   double (plant::MachineParams::*steps_per_mm)() const;
 };
 constexpr AxisSignal kAxes[] = {
-    {"horizontal", &plant::MachineCommands::horizontal_steps,
+    {"horizontal", &plant::MachineCommands::horizontal_steps, &plant::MachineCommands::horizontal_offset_steps,
      &plant::MachineParams::horizontal_steps_per_mm},
-    {"vertical", &plant::MachineCommands::vertical_steps,
+    {"vertical", &plant::MachineCommands::vertical_steps, &plant::MachineCommands::vertical_offset_steps,
      &plant::MachineParams::vertical_steps_per_mm},
-    {"spread", &plant::MachineCommands::spread_steps, &plant::MachineParams::spread_steps_per_mm},
+    {"spread", &plant::MachineCommands::spread_steps, &plant::MachineCommands::spread_offset_steps,
+     &plant::MachineParams::spread_steps_per_mm},
 };
 
 constexpr const char* kConstFalse = "const.false";
@@ -312,6 +314,7 @@ void SimBackend::configure_axes(JsonReader& sec) {
     auto a = std::make_unique<Axis>(name, lim);
     a->plant_axis = plant_axis;
     a->steps = as->steps;
+    a->offset = as->offset;
     std::string ref;
     if (ax.read("reference", ref)) {
       std::vector<std::string> sensors;
@@ -446,7 +449,10 @@ void SimBackend::advance(Duration now, Duration period) {
   // clocks, so they are run as one batch (whole sub-steps only).
   const bool pulses_still = std::all_of(axes_.begin(), axes_.end(), [](const auto& a) { return a->gen.idle(); });
   if (pulses_still && (end - t_) % substep_ == Duration::zero()) {
-    for (auto& a : axes_) cmd_.*(a->steps) = a->gen.advance_to(t_);
+    for (auto& a : axes_) {
+      cmd_.*(a->steps) = a->gen.advance_to(t_);
+      cmd_.*(a->offset) = 0.0;
+    }
     if (world_.quiescent(cmd_)) {
       const auto n = static_cast<int>((end - t_) / substep_);
       world_.idle(to_seconds(substep_), n);
@@ -459,7 +465,7 @@ void SimBackend::advance(Duration now, Duration period) {
   while (t_ < end) {
     const Duration dt = std::min(substep_, end - t_);
     t_ += dt;
-    for (auto& a : axes_) cmd_.*(a->steps) = a->gen.advance_to(t_);
+    for (auto& a : axes_) a->advance(t_, cmd_);
     world_.step(to_seconds(dt), cmd_);
     ++substeps_;
     for (auto& a : axes_)
@@ -475,7 +481,7 @@ void SimBackend::advance_observed(Duration now, Duration period) {
     const Duration dt = std::min(substep_, end - t_);
     t_ += dt;
     observer_->enter(SimPhase::pulses);
-    for (auto& a : axes_) cmd_.*(a->steps) = a->gen.advance_to(t_);
+    for (auto& a : axes_) a->advance(t_, cmd_);
     observer_->enter(SimPhase::machine);
     world_.machine().step(to_seconds(dt), cmd_);
     observer_->enter(SimPhase::scoring);

@@ -68,6 +68,7 @@ struct SimBackend::Axis final : AxisCommandQueue {
   std::string name;
   std::string plant_axis;
   std::int64_t plant::MachineCommands::*steps = nullptr;
+  double plant::MachineCommands::*offset = nullptr;
   PulseGenerator gen;
   bool plant::Sensors::*reference = nullptr;  // nullptr: no RPS wired
   std::vector<const InputPoint*> reference_holds;  // inputs on the same sensor
@@ -76,6 +77,21 @@ struct SimBackend::Axis final : AxisCommandQueue {
   Axis(std::string n, AxisLimits lim) : name(std::move(n)), gen(lim) { queue.reserve(8); }
 
   AxisStatus status() const override { return latched; }
+
+  /// The pulse train over the sub-step ending at t into the plant's commands: the count at t
+  /// and the pulse edges' timing within the sub-step (plant::mean_count_offset).
+  void advance(Duration t, plant::MachineCommands& cmd) {
+    if (gen.idle()) {  // nothing issued: the count holds
+      cmd.*steps = gen.advance_to(t);
+      cmd.*offset = 0.0;
+      return;
+    }
+    const double x0 = gen.exact_pulses();
+    const std::int64_t c0 = gen.pulses();
+    cmd.*steps = gen.advance_to(t);
+    // No edge in the sub-step (a slow train's usual case): nothing to place.
+    cmd.*offset = cmd.*steps == c0 ? 0.0 : plant::mean_count_offset(x0, gen.exact_pulses());
+  }
 
   void apply(Duration t) {
     using Op = AxisCommand::Op;

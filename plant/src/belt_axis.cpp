@@ -81,13 +81,17 @@ const DriveAxisState& DriveAxis::step(double dt_s, const DriveAxisInputs& in) {
   const bool faulted = fault_.active(t_s_);
   motor_.set_pulse_fraction(faulted && fault_.kind == FaultKind::slow ? kSlowFraction : 1.0);
 
-  // Belt tension from the pulley's pitch-line travel vs the carriage (unstretched at start).
+  // Belt tension from the pulley's pitch-line travel vs the carriage (unstretched at start),
+  // at the half step: rotor and carriage drift half a sub-step, are kicked by the forces
+  // there, then drift the other half (as the stepper does).
   const StepperState& m0 = motor_.state();
-  const double stretch_m = m0.angle_rad * r - (x_m_ - initial_mm_ * 1e-3);
+  const double x_half = x_m_ + 0.5 * dt_s * v_m_s_;
+  const double stretch_m = (m0.angle_rad + 0.5 * dt_s * m0.speed_rad_s) * r - (x_half - initial_mm_ * 1e-3);
   const double force_n = b.belt_stiffness_n_per_m * stretch_m + b.belt_damping_n_s_per_m * (m0.speed_rad_s * r - v_m_s_);
 
   StepperInputs mi;
   mi.commanded_microsteps = in.commanded_microsteps;
+  mi.mean_offset_microsteps = in.mean_offset_microsteps;
   mi.enabled = in.enabled;
   mi.load_torque_n_m = force_n * r;
   mi.load_inertia_kg_m2 = b.pulley_inertia_kg_m2;
@@ -111,7 +115,7 @@ const DriveAxisState& DriveAxis::step(double dt_s, const DriveAxisInputs& in) {
       v_m_s_ = (v_new * dir < 0.0) ? 0.0 : v_new;
     }
   }
-  x_m_ += v_m_s_ * dt_s;
+  x_m_ = x_half + 0.5 * v_m_s_ * dt_s;
 
   const double lo = b.min_mm * 1e-3, hi = b.max_mm * 1e-3;
   bool stop = false;

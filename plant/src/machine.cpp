@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <string_view>
 
 #include "common/json_reader.hpp"
@@ -51,6 +52,18 @@ constexpr std::array<Target, 16> kTargets{{
 }};
 
 }  // namespace
+
+double mean_count_offset(double x0_pulses, double x1_pulses) {
+  const auto c0 = static_cast<double>(std::llround(x0_pulses));
+  const auto c1 = static_cast<double>(std::llround(x1_pulses));
+  if (c0 == c1) return 0.0;
+  // n edges at c0 + s (j - 1/2), j = 1..n; before edge j the count is short of c1 by s (n - j + 1):
+  // the mean's shortfall is s times the time before each edge, summed, over the interval.
+  const double s = c1 > c0 ? 1.0 : -1.0;
+  const double n = std::abs(c1 - c0);
+  const double before = (n * (c0 - x0_pulses) + s * 0.5 * n * n) / (x1_pulses - x0_pulses);
+  return -s * std::clamp(before, 0.0, n);
+}
 
 MachineParams::MachineParams() {
   // Horizontal drive unit: the timing-belt module whose pull was measured (TIAN et al. 2023 §2.1).
@@ -164,9 +177,9 @@ Machine::Machine(Params p, int tray_cells, int trays_in_magazine, std::uint64_t 
 
 bool Machine::quiescent(const MachineCommands& cmd) const {
   if (!p_.rest_shortcut || p_.pot_noise_mm > 0.0 || pot_fault_.kind != FaultKind::none) return false;
-  if (!horizontal_.resting_for({cmd.horizontal_steps, cmd.drives_enabled, 0.0}) ||
-      !vertical_.resting_for({cmd.vertical_steps, cmd.drives_enabled, 0.0}) ||
-      !spread_.drive().resting_for({cmd.spread_steps, cmd.drives_enabled, 0.0}))
+  if (!horizontal_.resting_for({cmd.horizontal_steps, cmd.drives_enabled, 0.0, cmd.horizontal_offset_steps}) ||
+      !vertical_.resting_for({cmd.vertical_steps, cmd.drives_enabled, 0.0, cmd.vertical_offset_steps}) ||
+      !spread_.drive().resting_for({cmd.spread_steps, cmd.drives_enabled, 0.0, cmd.spread_offset_steps}))
     return false;
   PushRodInputs ri;
   ri.extend = cmd.rod_extend;
@@ -204,12 +217,12 @@ const MachineState& Machine::step(double dt_s, const MachineCommands& cmd) {
 
   if (dt_s > 0.0) {
     // An axis at rest returns its state unchanged: nothing to copy.
-    const DriveAxisInputs h{cmd.horizontal_steps, cmd.drives_enabled, 0.0};
+    const DriveAxisInputs h{cmd.horizontal_steps, cmd.drives_enabled, 0.0, cmd.horizontal_offset_steps};
     if (!horizontal_.resting_for(h)) state_.horizontal = horizontal_.step(dt_s, h);
-    const DriveAxisInputs v{cmd.vertical_steps, cmd.drives_enabled, 0.0};
+    const DriveAxisInputs v{cmd.vertical_steps, cmd.drives_enabled, 0.0, cmd.vertical_offset_steps};
     if (!vertical_.resting_for(v)) state_.vertical = vertical_.step(dt_s, v);
-    if (!spread_.drive().resting_for({cmd.spread_steps, cmd.drives_enabled, 0.0})) {
-      const SpreadState& sp = spread_.step(dt_s, {cmd.spread_steps, cmd.drives_enabled});
+    if (!spread_.drive().resting_for({cmd.spread_steps, cmd.drives_enabled, 0.0, cmd.spread_offset_steps})) {
+      const SpreadState& sp = spread_.step(dt_s, {cmd.spread_steps, cmd.drives_enabled, cmd.spread_offset_steps});
       state_.spread = sp.drive;
       std::copy(sp.claw_lateral_mm.begin(), sp.claw_lateral_mm.end(), state_.claw_lateral_mm.begin());
     }

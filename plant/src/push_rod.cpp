@@ -1,6 +1,7 @@
 #include "plant/push_rod.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "common/json_reader.hpp"
 
@@ -45,8 +46,12 @@ const PushRodState& PushRod::step(double dt_s, const PushRodInputs& in) {
   } else if (in.extend && in.retract) {
     tau = p_.brake_time_constant_s;
   }
-  state_.speed_mm_s += (target - state_.speed_mm_s) * std::min(1.0, dt_s / tau);
-  state_.rod_mm += state_.speed_mm_s * dt_s;
+  // The speed's first-order lag solved exactly over the sub-step (any dt): the speed relaxes
+  // by exp(-dt / tau) and the rod travels that curve's integral.
+  const double decay = std::exp(-dt_s / tau);
+  const double gap = state_.speed_mm_s - target;
+  state_.rod_mm += target * dt_s + gap * tau * (1.0 - decay);
+  state_.speed_mm_s = target + gap * decay;
   if (state_.rod_mm <= 0.0) {
     state_.rod_mm = 0.0;
     state_.speed_mm_s = std::max(state_.speed_mm_s, 0.0);

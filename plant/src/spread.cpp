@@ -60,6 +60,7 @@ const SpreadState& Spread::step(double dt_s, const SpreadInputs& in) {
   DriveAxisInputs di;
   di.commanded_microsteps = in.commanded_microsteps;
   di.enabled = in.enabled;
+  di.mean_offset_microsteps = in.mean_offset_microsteps;
   if (drive_.resting_for(di)) return state_;
   state_.drive = drive_.step(dt_s, di);
   state_.travel_mm = std::clamp(state_.drive.position_mm, 0.0, max_travel_mm_);

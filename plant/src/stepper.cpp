@@ -55,14 +55,26 @@ const StepperState& Stepper::step(double dt_s, const StepperInputs& in) {
   // otherwise the count is whole already).
   const double driver_whole = pulse_fraction_ == 1.0 ? driver_microsteps_ : std::round(driver_microsteps_);
   const double cmd_angle = driver_whole * microstep_rad_;
-  const double raw_speed = (cmd_angle - last_cmd_angle_rad_) / dt_s;
-  last_cmd_angle_rad_ = cmd_angle;
-  cmd_speed_filt_rad_s_ += (raw_speed - cmd_speed_filt_rad_s_) * std::min(1.0, dt_s / p_.command_filter_s);
+  // The field over the sub-step: the count's mean, each pulse edge at its time (a driver
+  // following part of its pulses has its own edges: the end count is used).
+  const double field_angle =
+      pulse_fraction_ == 1.0 ? (driver_whole + in.mean_offset_microsteps) * microstep_rad_ : cmd_angle;
+  if (dt_s != cached_dt_s_) {  // the sub-step is nearly always the same: its divisions once
+    cached_dt_s_ = dt_s;
+    inv_dt_ = 1.0 / dt_s;
+    filter_gain_ = std::min(1.0, dt_s / p_.command_filter_s);
+  }
+  const double raw_speed = (field_angle - last_cmd_angle_rad_) * inv_dt_;
+  last_cmd_angle_rad_ = field_angle;
+  cmd_speed_filt_rad_s_ += (raw_speed - cmd_speed_filt_rad_s_) * filter_gain_;
 
   const double teeth = p_.rotor_teeth();
   const double w = state_.speed_rad_s;
   // Load angle reduced to (-pi, pi] first: cheap and exact trig even for a rotor far behind.
-  const double raw_el = teeth * (cmd_angle - state_.angle_rad);
+  // Drift-kick-drift: the torques at the half-step angle, the angle moved half a step on each
+  // side of the kick (second order in the spring terms, where a plain kick-drift is first).
+  const double angle_half = state_.angle_rad + 0.5 * dt_s * w;
+  const double raw_el = teeth * (field_angle - angle_half);
   const double load_el = raw_el - two_pi * detail::nearest_whole(raw_el * per_two_pi);
   double torque = 0.0;
   const double tp = pullout_torque_n_m(w);
@@ -72,12 +84,15 @@ const StepperState& Stepper::step(double dt_s, const StepperInputs& in) {
     const detail::SinCos sc = detail::sin_cos(load_el);
     torque = tp * sc.sin + p_.electrical_damping_n_m_s * (cmd_speed_filt_rad_s_ - w) * sc.cos;
   } else if (p_.detent_torque_n_m > 0.0) {
-    torque = -p_.detent_torque_n_m * std::sin(4.0 * teeth * state_.angle_rad);
+    torque = -p_.detent_torque_n_m * std::sin(4.0 * teeth * angle_half);
   }
   const double net = torque - in.load_torque_n_m - p_.bearing_damping_n_m_s * w;
-  const double inertia = p_.rotor_inertia_kg_m2 + in.load_inertia_kg_m2;
-  state_.speed_rad_s = w + net / inertia * dt_s;
-  state_.angle_rad += state_.speed_rad_s * dt_s;
+  if (in.load_inertia_kg_m2 != cached_load_inertia_kg_m2_) {
+    cached_load_inertia_kg_m2_ = in.load_inertia_kg_m2;
+    inv_inertia_ = 1.0 / (p_.rotor_inertia_kg_m2 + in.load_inertia_kg_m2);
+  }
+  state_.speed_rad_s = w + net * inv_inertia_ * dt_s;
+  state_.angle_rad = angle_half + 0.5 * state_.speed_rad_s * dt_s;
 
   const double after = teeth * (cmd_angle - state_.angle_rad);
   const double slips = detail::nearest_whole(after * per_two_pi);

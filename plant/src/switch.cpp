@@ -1,6 +1,7 @@
 #include "plant/switch.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include <nlohmann/json.hpp>
 
@@ -63,22 +64,29 @@ void Switch::start_bounce(double t_s) {
 }
 
 bool Switch::update(double t_s, double position_mm) {
+  const double t0 = t_s_, x0 = last_position_mm_;
   t_s_ = t_s;
   last_position_mm_ = position_mm;
   bool was = actuated_;
+  double at_mm = p_.actuation_mm;  // the point whose crossing changes the state
   if (p_.closes == Params::Closes::at_or_below) {
     if (!actuated_ && position_mm <= p_.actuation_mm) actuated_ = true;
-    else if (actuated_ && position_mm > p_.actuation_mm + p_.hysteresis_mm) actuated_ = false;
+    else if (actuated_ && position_mm > (at_mm = p_.actuation_mm + p_.hysteresis_mm)) actuated_ = false;
   } else {
     if (!actuated_ && position_mm >= p_.actuation_mm) actuated_ = true;
-    else if (actuated_ && position_mm < p_.actuation_mm - p_.hysteresis_mm) actuated_ = false;
+    else if (actuated_ && position_mm < (at_mm = p_.actuation_mm - p_.hysteresis_mm)) actuated_ = false;
   }
   // The contact makes (or breaks) at the change, then chatters n times; when the burst is
-  // over it always rests in the mechanical state.
+  // over it always rests in the mechanical state. The change is placed where the position
+  // crossed the point, interpolated between the last two updates, not at the update.
   bool made = p_.normally_closed ? !contact_ : contact_;
   if (actuated_ != was) {
     made = actuated_;
-    start_bounce(t_s);
+    double te = t_s;
+    if (position_mm != x0 && std::isfinite(x0) && t_s > t0)
+      te = std::clamp(t0 + (at_mm - x0) / (position_mm - x0) * (t_s - t0), t0, t_s);
+    edge_s_ = te;
+    start_bounce(te);
   }
   while (toggles_left_ > 0 && toggle_at_s_[static_cast<std::size_t>(next_toggle_)] <= t_s) {
     made = !made;

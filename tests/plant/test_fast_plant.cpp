@@ -1,6 +1,9 @@
 // The plant as the simulation runs it (0.1 ms sub-steps, axes at rest held instead of
 // integrated, quiet scans batched) against a fine-step reference (0.01 ms, every sub-step
-// integrated) over one whole pick-and-drop cycle of the 72-cell machine.
+// integrated) over one whole pick-and-drop cycle of the 72-cell machine. Both are given the
+// pulse trains as the sim backend gives them: the count at each sub-step's end and its
+// edges' timing within the sub-step (mean_count_offset); the rod's outputs change on the
+// sub-step grid, as the firmware's outputs change at scan boundaries.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -17,6 +20,7 @@ namespace {
 
 struct Move {
   std::int64_t MachineCommands::*axis;
+  double MachineCommands::*offset;
   double start_s, from_mm, to_mm, speed_mm_s, accel_mm_s2;
 };
 
@@ -30,16 +34,19 @@ struct Cycle {
   double end_s = 2.7;
   explicit Cycle(double max_spread_mm) {
     using C = MachineCommands;
-    moves = {{&C::horizontal_steps, 0.02, 0.0, 150.0, 1000.0, 8000.0},
-             {&C::vertical_steps, 0.33, 0.0, 85.0, 800.0, 8000.0},
-             {&C::vertical_steps, 0.84, 85.0, 0.0, 800.0, 8000.0},
-             {&C::horizontal_steps, 1.07, 150.0, 0.0, 1000.0, 8000.0},
-             {&C::spread_steps, 1.07, 0.0, max_spread_mm, 730.0, 4000.0},
-             {&C::vertical_steps, 1.56, 0.0, 30.0, 400.0, 8000.0},
-             {&C::spread_steps, 1.97, max_spread_mm, 0.0, 730.0, 4000.0},
-             {&C::vertical_steps, 1.97, 30.0, 0.0, 400.0, 8000.0}};
+    constexpr auto H = &C::horizontal_steps, V = &C::vertical_steps, S = &C::spread_steps;
+    constexpr auto HO = &C::horizontal_offset_steps, VO = &C::vertical_offset_steps, SO = &C::spread_offset_steps;
+    moves = {{H, HO, 0.02, 0.0, 150.0, 1000.0, 8000.0},
+             {V, VO, 0.33, 0.0, 85.0, 800.0, 8000.0},
+             {V, VO, 0.84, 85.0, 0.0, 800.0, 8000.0},
+             {H, HO, 1.07, 150.0, 0.0, 1000.0, 8000.0},
+             {S, SO, 1.07, 0.0, max_spread_mm, 730.0, 4000.0},
+             {V, VO, 1.56, 0.0, 30.0, 400.0, 8000.0},
+             {S, SO, 1.97, max_spread_mm, 0.0, 730.0, 4000.0},
+             {V, VO, 1.97, 30.0, 0.0, 400.0, 8000.0}};
   }
-  MachineCommands at(double t_s, const Machine& m) const {
+  /// The commands of the sub-step (t_s - dt_s, t_s].
+  MachineCommands at(double t_s, double dt_s, const Machine& m) const {
     MachineCommands c;
     c.drives_enabled = true;
     for (const Move& mv : moves) {
@@ -49,9 +56,12 @@ struct Cycle {
                                                                           : m.params().spread_steps_per_mm();
       const test::Trapezoid tr{mv.to_mm - mv.from_mm, mv.speed_mm_s, mv.accel_mm_s2, mv.start_s, mv.from_mm};
       c.*(mv.axis) = tr.steps(t_s, per_mm);
+      c.*(mv.offset) = mean_count_offset(tr.position_mm(t_s - dt_s) * per_mm, tr.position_mm(t_s) * per_mm);
     }
-    c.rod_extend = t_s >= rod_extend_from_s && t_s < rod_extend_to_s;
-    c.rod_retract = t_s >= rod_retract_from_s && t_s < rod_retract_to_s;
+    // On the sub-step grid: the sub-step's middle decides (its ends are where rounding is).
+    const double mid = t_s - 0.5 * dt_s;
+    c.rod_extend = mid >= rod_extend_from_s && mid < rod_extend_to_s;
+    c.rod_retract = mid >= rod_retract_from_s && mid < rod_retract_to_s;
     return c;
   }
 };
@@ -68,15 +78,19 @@ struct Edges {
   std::array<std::vector<double>, kSensors> leading;
   std::array<double, kSensors> last_edge_s{};
   std::array<bool, kSensors> before{};
+  std::array<std::vector<double>, kSensors> crossings;  // Switch::edge_s(): where the position crossed
   int all = 0;
-  void start(const Sensors& s) {
-    before = signals(s);
+  void start(const Machine& m) {
+    before = signals(m.state().sensors);
     last_edge_s.fill(-1.0);
   }
-  void see(double t_s, const Sensors& s) {
-    const auto now = signals(s);
+  void see(double t_s, const Machine& m) {
+    const auto now = signals(m.state().sensors);
+    const auto sw = m.switches();
     for (int i = 0; i < kSensors; ++i) {
       const auto k = static_cast<std::size_t>(i);
+      const double e = sw[k]->edge_s();
+      if (e >= 0.0 && (crossings[k].empty() || crossings[k].back() != e)) crossings[k].push_back(e);
       if (now[k] == before[k]) continue;
       ++all;
       if (last_edge_s[k] < 0.0 || t_s - last_edge_s[k] > 3e-3) leading[k].push_back(t_s);
@@ -104,14 +118,19 @@ struct Worst {
   }
 };
 
-double worst_edge_s(const Edges& a, const Edges& b) {
+// The worst difference of matching edges: as the signal is sampled at sub-step ends
+// (`crossing` false; with bounce timed from the crossing, a toggle can hide the first make
+// from a coarser sampling, so this is compared between equal sub-steps only) or where the
+// position crossed the switch's point (true).
+double worst_edge_s(const Edges& a, const Edges& b, bool crossing) {
   double worst = 0.0;
   for (int i = 0; i < kSensors; ++i) {
     const auto s = static_cast<std::size_t>(i);
+    const auto& ea = crossing ? a.crossings[s] : a.leading[s];
+    const auto& eb = crossing ? b.crossings[s] : b.leading[s];
     INFO("sensor " << i);
-    REQUIRE(a.leading[s].size() == b.leading[s].size());
-    for (std::size_t e = 0; e < a.leading[s].size(); ++e)
-      worst = std::max(worst, std::abs(a.leading[s][e] - b.leading[s][e]));
+    REQUIRE(ea.size() == eb.size());
+    for (std::size_t e = 0; e < ea.size(); ++e) worst = std::max(worst, std::abs(ea[e] - eb[e]));
   }
   return worst;
 }
@@ -124,15 +143,15 @@ TEST_CASE("the fast plant follows the fully integrated plant and a fine-step ref
   Machine fast(params(true), 72, 1, 7), plain(params(false), 72, 1, 7), fine(params(false), 72, 1, 7);
   const Cycle cycle(210.0);  // the 72-cell spread's full travel: 5 x (85 - 43) mm
   Edges fast_edges, plain_edges, fine_edges;
-  fast_edges.start(fast.state().sensors);
-  plain_edges.start(plain.state().sensors);
-  fine_edges.start(fine.state().sensors);
+  fast_edges.start(fast);
+  plain_edges.start(plain);
+  fine_edges.start(fine);
   Worst vs_plain, vs_fine, plain_vs_fine;
-  int quiet_steps = 0;
+  int quiet_steps = 0, scan_reads = 0, scan_reads_differ = 0;
   const int n = static_cast<int>(std::lround(cycle.end_s / kFast));
   for (int k = 1; k <= n; ++k) {
     const double t = k * kFast;
-    const MachineCommands c = cycle.at(t, fast);
+    const MachineCommands c = cycle.at(t, kFast, fast);
     // As the sim backend does: a scan whose sub-steps change nothing runs as a batch.
     if (fast.quiescent(c)) {
       fast.idle(kFast, 1);
@@ -141,12 +160,16 @@ TEST_CASE("the fast plant follows the fully integrated plant and a fine-step ref
       fast.step(kFast, c);
     }
     plain.step(kFast, c);
-    fast_edges.see(t, fast.state().sensors);
-    plain_edges.see(t, plain.state().sensors);
+    fast_edges.see(t, fast);
+    plain_edges.see(t, plain);
     for (int j = 1; j <= 10; ++j) {
       const double tf = (k - 1) * kFast + j * kFine;
-      fine.step(kFine, cycle.at(tf, fine));
-      fine_edges.see(tf, fine.state().sensors);
+      fine.step(kFine, cycle.at(tf, kFine, fine));
+      fine_edges.see(tf, fine);
+    }
+    if (k % 10 == 0) {  // a scan boundary
+      ++scan_reads;
+      if (signals(fast.state().sensors) != signals(fine.state().sensors)) ++scan_reads_differ;
     }
     vs_plain.see(fast.state(), plain.state());
     vs_fine.see(fast.state(), fine.state());
@@ -159,18 +182,22 @@ TEST_CASE("the fast plant follows the fully integrated plant and a fine-step ref
   INFO("fast - plain: " << line(vs_plain));
   INFO("fast - fine: " << line(vs_fine));
   INFO("plain - fine: " << line(plain_vs_fine));
+  INFO("edges, fast - fine: " << worst_edge_s(fast_edges, fine_edges, true) * 1e3 << " ms where the position crossed");
   // What the shortcuts cost: within 0.01 mm of the same model integrated at every sub-step,
   // every switch edge in the same sub-step (0.1 ms).
   for (double mm : vs_plain.mm) CHECK(mm <= 0.01);
-  CHECK(worst_edge_s(fast_edges, plain_edges) <= 1e-4 + 1e-9);
-  // Against 0.01 ms sub-steps the 0.1 ms model is off by up to 0.11 mm, shortcuts or not: half
-  // of it the pulse train sampled every 0.1 ms (0.05 ms of lag at 1000 mm/s), half the
-  // explicit step of the rotor (its natural frequency is 2400 rad/s, 0.24 rad a sub-step),
-  // and Coulomb friction lets the carriage stop anywhere in a 0.11 mm band. The bound
-  // keeps the shortcuts from adding to it; the issue's 0.01 mm needs a better integrator.
-  for (double mm : vs_fine.mm) CHECK(mm <= 0.12);
-  for (int i = 0; i < 4; ++i) CHECK(vs_fine.mm[i] <= plain_vs_fine.mm[i] + 0.005);
-  CHECK(worst_edge_s(fast_edges, fine_edges) <= 2.5e-4);
+  CHECK(worst_edge_s(fast_edges, plain_edges, false) <= 1e-4 + 1e-9);
+  // The issue's bar against 0.01 ms sub-steps: every axis within 0.01 mm over the whole cycle
+  // and every switch edge within 0.1 ms. Measured (this test's messages): horizontal 0.0040,
+  // vertical 0.0020, spread 0.0018, rod 0.0000 mm, edges 0.005 ms where the position crossed.
+  // Before (a plain kick-drift step fed the end-of-sub-step count, the rod's lag stepped
+  // explicitly) it was 0.105 / 0.079 / 0.072 / 0.045 mm and 0.18 ms.
+  for (double mm : vs_fine.mm) CHECK(mm <= 0.01);
+  CHECK(worst_edge_s(fast_edges, fine_edges, true) <= 1e-4);
+  // What the PLC's inputs read at each scan (every 1 ms): the same in both, but where a
+  // contact's bounce toggle falls within the edges' difference of the scan's instant.
+  INFO("scan reads that differ: " << scan_reads_differ << " of " << scan_reads);
+  CHECK(scan_reads_differ <= scan_reads / 1000);
   // The cycle did its work on all three, and the shortcuts had stretches to take.
   CHECK(fast.state().horizontal.position_mm == Approx(0.0).margin(0.2));
   CHECK(fine.state().vertical.lost_steps == 0);

@@ -54,7 +54,7 @@ TEST_CASE("contact bounce: N extra toggles inside the bounce time, ends in the n
   p.bounce_time_s = 0.002;
   Switch s(p, 42);
   s.reset(0.0, 5.0);
-  s.step(1.0, -1.0);  // makes: 1 change
+  s.step(1.0, 0.0);  // reaches the point at 1.0 s, makes: 1 change
   CHECK(s.signal());
   const int n = changes(s, 1.0 + 1e-5, 1.0025, -1.0);
   CHECK(n == 4);
@@ -66,6 +66,7 @@ TEST_CASE("contact bounce: N extra toggles inside the bounce time, ends in the n
       a.reset(0.0, 5.0);
       std::vector<double> at;
       bool last = a.signal();
+      a.step(1.0, 0.0);  // the point at 1.0 s
       for (double t = 1.0; t < 1.003; t += 1e-6) {
         a.step(t, -1.0);
         if (a.signal() != last) at.push_back(t);
@@ -141,4 +142,24 @@ TEST_CASE("splitmix64 reference values", "[switch]") {
     REQUIRE(x >= 0.0);
     REQUIRE(x < 1.0);
   }
+}
+
+TEST_CASE("a switch's edge is where the position crossed its point, between two updates", "[switch]") {
+  Switch s(quiet(0.0, SwitchParams::Closes::at_or_below, 0.5), 1);
+  s.reset(0.0, 5.0);
+  CHECK(s.edge_s() == -1.0);
+  s.step(1.0, -1.0);  // 5 -> -1 mm over the second: crossed 0 at 5/6 s
+  CHECK(s.signal());
+  CHECK(s.edge_s() == Approx(5.0 / 6.0).epsilon(1e-12));
+  s.step(2.0, 1.5);  // lets go past 0.5 (the hysteresis): from -1 to 1.5, at 1.6 s
+  CHECK_FALSE(s.signal());
+  CHECK(s.edge_s() == Approx(1.6).epsilon(1e-12));
+  // The bounce is timed from the crossing: a burst of 2 ms that began at 5/6 s is over at 1 s.
+  SwitchParams p = quiet(0.0, SwitchParams::Closes::at_or_below, 0.5);
+  p.bounce_toggles = 4;
+  Switch b(p, 42);
+  b.reset(0.0, 5.0);
+  b.step(1.0, -1.0);
+  CHECK(b.signal());
+  CHECK(b.settled());
 }

@@ -118,7 +118,8 @@ TEST_CASE("a drive that follows 30 % of its pulses is found where its home switc
   // lets go about where it should; the switch closes on a return only as the pulses near 0,
   // short of the 1.0 mm where it closes (by the second row: the first closes at 0.4 mm).
   SECTION("from the switch's release point: the return") {
-    Line l(1, {"horizontal:slow@4.466"});  // mid HORIZONTAL_PARK (4.424-4.508 s)
+    Line l(1, {"horizontal:slow@4.468"});  // mid HORIZONTAL_PARK (4.426-4.510 s; 4.466 before the
+                                           // pulse edges were timed within the sub-step: 2 ms later)
     CHECK(first_alarm(l) == "H_LOST_STEPS");
     CHECK(l.rig.alarms().first_active()->text.find("I_H_HOME closed at") == 0);
     CHECK(l.program.counters().rows <= 1);

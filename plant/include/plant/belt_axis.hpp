@@ -44,9 +44,10 @@ struct DriveAxisParams {
 };
 
 struct DriveAxisInputs {
-  std::int64_t commanded_microsteps = 0;  ///< cumulative, from the pulse train
+  std::int64_t commanded_microsteps = 0;  ///< cumulative, from the pulse train, at the sub-step's end
   bool enabled = false;
   double external_force_n = 0.0;          ///< extra force on the carriage, + direction
+  double mean_offset_microsteps = 0.0;    ///< StepperInputs::mean_offset_microsteps
 };
 
 struct DriveAxisState {
@@ -100,7 +101,8 @@ class DriveAxis {
   double x_m_ = 0.0, v_m_s_ = 0.0;  // carriage
   bool same_inputs(const DriveAxisInputs& in) const {
     return in.commanded_microsteps == last_in_.commanded_microsteps && in.enabled == last_in_.enabled &&
-           in.external_force_n == last_in_.external_force_n;
+           in.external_force_n == last_in_.external_force_n &&
+           in.mean_offset_microsteps == last_in_.mean_offset_microsteps;
   }
   ActiveFault fault_;
   double t_s_ = 0.0;

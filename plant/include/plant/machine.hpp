@@ -6,6 +6,7 @@
 /// tray's top surface. With the arm raised and the rod retracted the needle tips are
 /// raised_tip_height_mm (60) above the tray top, so position C (tips 10 mm above it) is
 /// vertical = 50 mm. Sensors derive from geometry only.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -27,7 +28,14 @@ namespace rowfeed::plant {
 struct MachineCommands {
   std::int64_t horizontal_steps = 0, vertical_steps = 0, spread_steps = 0;  ///< cumulative commanded microsteps
   bool drives_enabled = false, rod_extend = false, rod_retract = false, tray_advance = false;
+  /// Each pulse train's mean count over the sub-step minus its end count, microsteps (pulse
+  /// edges part-way through it; mean_count_offset()); 0 = the count held all sub-step.
+  double horizontal_offset_steps = 0.0, vertical_offset_steps = 0.0, spread_offset_steps = 0.0;
 };
+
+/// The mean over an interval of a pulse count llround(x(t)), minus its end count llround(x1),
+/// with x moving linearly from x0 to x1 pulses: each edge (x crossing a half pulse) at its time.
+double mean_count_offset(double x0_pulses, double x1_pulses);
 
 /// Electrical signals at the PLC terminals (after faults, bounce, wiring).
 struct Sensors {
@@ -94,6 +102,12 @@ class Machine {
   /// n sub-steps of dt_s while quiescent(cmd): only the clock moves (as n step() calls would move it).
   void idle(double dt_s, int n);
   const MachineState& state() const { return state_; }
+  /// The ten switches in Sensors' order (h_home, h_end, v_home, v_low, rod_retracted,
+  /// rod_extended, spread_gathered, spread_open, tray_present, tray_indexed): their edge times.
+  std::array<const Switch*, 10> switches() const {
+    return {&h_home_, &h_end_, &v_home_, &v_low_, &rod_retracted_, &rod_extended_, &spread_gathered_,
+            &spread_open_, &tray_present_, &tray_indexed_};
+  }
 
   /// Target must be one of list_faults() with a matching kind; else ConfigError.
   void inject(const FaultSpec& f);

@@ -23,6 +23,7 @@ struct SpreadParams {
 struct SpreadInputs {
   std::int64_t commanded_microsteps = 0;
   bool enabled = false;
+  double mean_offset_microsteps = 0.0;  ///< StepperInputs::mean_offset_microsteps
 };
 
 struct SpreadState {

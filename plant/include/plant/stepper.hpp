@@ -31,7 +31,11 @@ struct StepperParams {
 };
 
 struct StepperInputs {
-  std::int64_t commanded_microsteps = 0;  ///< cumulative, from the pulse train
+  std::int64_t commanded_microsteps = 0;  ///< cumulative, from the pulse train, at the sub-step's end
+  /// Mean over the sub-step of the commanded count minus commanded_microsteps, microsteps:
+  /// a pulse edge part-way through the sub-step (the count held its old value before it).
+  /// 0: the count held commanded_microsteps the whole sub-step.
+  double mean_offset_microsteps = 0.0;
   bool enabled = false;                   ///< driver enable (false: no torque)
   double load_torque_n_m = 0.0;           ///< torque the load puts on the shaft, opposing + rotation when > 0
   double load_inertia_kg_m2 = 0.0;        ///< extra inertia rigidly on the shaft (pulley, reflected load)
@@ -52,7 +56,7 @@ class Stepper {
  public:
   using Params = StepperParams;
   explicit Stepper(Params p);
-  /// Advance dt_s (explicit sub-step, dt <= ~0.2 ms).
+  /// Advance dt_s (explicit drift-kick-drift sub-step, dt <= ~0.2 ms; dt > 0).
   const StepperState& step(double dt_s, const StepperInputs& in);
   const StepperState& state() const { return state_; }
   const Params& params() const { return p_; }
@@ -80,6 +84,8 @@ class Stepper {
   double last_cmd_angle_rad_ = 0.0;
   double microstep_rad_;  // 2 pi / microsteps per rev
   double corner_rad_s_;   // corner speed
+  double cached_dt_s_ = -1.0, inv_dt_ = 0.0, filter_gain_ = 0.0;          // 1 / dt, the filter's gain at dt
+  double cached_load_inertia_kg_m2_ = -1.0, inv_inertia_ = 0.0;           // 1 / (rotor + load inertia)
 };
 
 }  // namespace rowfeed::plant

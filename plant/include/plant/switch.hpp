@@ -57,6 +57,10 @@ class Switch {
   bool contact_closed() const { return contact_; }
   /// What the PLC input reads (wiring and faults applied).
   bool signal() const { return signal_; }
+  /// Simulated time of the last mechanical change, s: where the position crossed the
+  /// actuation (or release) point, interpolated between the two updates around it (the
+  /// bounce is timed from here). -1 before the first change.
+  double edge_s() const { return edge_s_; }
   /// step() with the last position changes nothing: no burst running, no fault set.
   bool settled() const { return toggles_left_ == 0 && fault_.kind == FaultKind::none; }
   void set_fault(ActiveFault f) { fault_ = f; }
@@ -79,6 +83,7 @@ class Switch {
   std::array<double, kMaxToggles> toggle_at_s_{};
   int toggles_left_ = 0, next_toggle_ = 0;
   double t_s_ = 0.0;
+  double edge_s_ = -1.0;
   double last_position_mm_ = std::numeric_limits<double>::quiet_NaN();
 };
 
