@@ -6,6 +6,7 @@
 #include <string_view>
 
 #include "common/json_reader.hpp"
+#include "plant/sin_cos.hpp"
 
 namespace rowfeed::plant {
 
@@ -53,9 +54,17 @@ constexpr std::array<Target, 16> kTargets{{
 
 }  // namespace
 
+namespace {
+// std::llround's value (ties away from zero) as a double, without the libm call.
+double round_half_away(double x) {
+  const double r = detail::nearest_whole(x);  // ties to even; |x - r| is exact
+  return std::fabs(x - r) == 0.5 ? x + std::copysign(0.5, x) : r;
+}
+}  // namespace
+
 double mean_count_offset(double x0_pulses, double x1_pulses) {
-  const auto c0 = static_cast<double>(std::llround(x0_pulses));
-  const auto c1 = static_cast<double>(std::llround(x1_pulses));
+  const double c0 = round_half_away(x0_pulses);
+  const double c1 = round_half_away(x1_pulses);
   if (c0 == c1) return 0.0;
   // n edges at c0 + s (j - 1/2), j = 1..n; before edge j the count is short of c1 by s (n - j + 1):
   // the mean's shortfall is s times the time before each edge, summed, over the interval.

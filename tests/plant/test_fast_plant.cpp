@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "plant/machine.hpp"
@@ -204,4 +205,24 @@ TEST_CASE("the fast plant follows the fully integrated plant and a fine-step ref
   CHECK(fast.state().vertical.lost_steps == 0);
   CHECK(quiet_steps > 1000);
   CHECK(fine_edges.all > 20);
+}
+
+TEST_CASE("a pulse train's mean count over a sub-step places each edge at its time", "[machine]") {
+  CHECK(mean_count_offset(2.2, 2.4) == 0.0);                             // no edge
+  CHECK(mean_count_offset(0.4, 1.4) == Approx(-0.1).margin(1e-12));     // up: the edge 10 % in
+  CHECK(mean_count_offset(1.4, 0.4) == Approx(0.9).margin(1e-12));      // down: the edge 90 % in
+  CHECK(mean_count_offset(0.0, 2.0) == Approx(-1.0).margin(1e-12));     // two edges, at 1/4 and 3/4
+  CHECK(mean_count_offset(-0.4, -1.4) == Approx(0.1).margin(1e-12));    // negative counts
+  // The counts as the pulse generator rounds them (llround: half away from zero): no edge
+  // between 0.5 and 1.4, both count 1.
+  CHECK(mean_count_offset(0.5, 1.4) == 0.0);
+  CHECK(mean_count_offset(-0.5, -1.4) == 0.0);
+  // The means over 1000 sub-steps of x = 0.37 t add up to the staircase's integral,
+  // int_0^1000 round(0.37 t) dt = (1 + ... + 369 + 370 / 2) / 0.37.
+  double sum = 0.0;
+  for (int k = 0; k < 1000; ++k) {
+    const double x0 = 0.37 * k, x1 = 0.37 * (k + 1);
+    sum += static_cast<double>(std::llround(x1)) + mean_count_offset(x0, x1);
+  }
+  CHECK(sum == Approx((369.0 * 370.0 / 2.0 + 185.0) / 0.37).epsilon(1e-9));
 }
