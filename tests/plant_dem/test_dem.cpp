@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <tuple>
 #include <numbers>
 
 #include "plant/dem/dem_plug_model.hpp"
@@ -61,18 +62,26 @@ TEST_CASE("Rayleigh time of the smallest peer particle (r = 0.5 mm) is 3.82e-5 s
 }
 
 TEST_CASE("two-particle Hertz normal force and SJKR pull match the closed forms") {
+  // The reference engine to 1e-6; the fast one (float kernels) to 1e-5, also at a small
+  // overlap of 1e-7 m, where forming ri + rj - d in float would lose it (2e-10 m per ulp of d)
+  // and the gather's (ri + rj)^2 - d^2 does not.
+  const auto [engine, tol, ov] = GENERATE(std::make_tuple(EngineKind::reference, 1e-6, 2e-5),
+                                          std::make_tuple(EngineKind::fast, 1e-5, 2e-5),
+                                          std::make_tuple(EngineKind::fast, 1e-5, 1e-7));
+  CAPTURE(engine_name(engine), ov);
   DemParams p = no_gravity();
+  p.engine = engine;
   p.particle_particle.cohesion_j_m3 = 0.0;
   p.dt_s = 1e-12;  // positions do not move: the force is the static one
-  const double r = 1e-3, ov = 2e-5;
+  const double r = 1e-3;
   Engine e(p);
   e.set_particles({0.0, 2 * r - ov}, {0.0, 0.0}, {0.01, 0.01}, {r, r});
   e.step();
   // E* = E / (2 (1 - nu^2)), R* = r / 2: F = 4/3 E* sqrt(R* ov) ov
   const double es = p.particle.youngs_pa() / (2 * (1 - p.particle.poisson * p.particle.poisson));
   const double f = 4.0 / 3.0 * es * std::sqrt(0.5 * r * ov) * ov;
-  CHECK(-e.fx[0] == Approx(f).epsilon(1e-6));
-  CHECK(e.fx[1] == Approx(f).epsilon(1e-6));
+  CHECK(-e.fx[0] == Approx(f).epsilon(tol));
+  CHECK(e.fx[1] == Approx(f).epsilon(tol));
 
   DemParams pc = p;
   pc.particle_particle.cohesion_j_m3 = 2e4;
@@ -82,7 +91,7 @@ TEST_CASE("two-particle Hertz normal force and SJKR pull match the closed forms"
   // Lens circle of equal spheres at distance d: a^2 = r^2 - d^2/4.
   const double d = 2 * r - ov;
   const double area = std::numbers::pi * (r * r - d * d / 4);
-  CHECK(-c.fx[0] == Approx(f - 2e4 * area).epsilon(1e-6));
+  CHECK(-c.fx[0] == Approx(f - 2e4 * area).epsilon(tol));
 }
 
 TEST_CASE("normal impact restitution is the set value within 5 %") {
@@ -282,8 +291,11 @@ TEST_CASE("a settled packing: solid fraction in the random-packing band, same se
 }
 
 TEST_CASE("a short pick is deterministic: twice, and on 1 vs 2 threads") {
+  const EngineKind engine = GENERATE(EngineKind::reference, EngineKind::fast);
+  CAPTURE(engine_name(engine));
   DemModelOptions o;
   o.params = small_plug();
+  o.params.engine = engine;
   o.packing_variants = 1;
   std::vector<plant::PickConditions> cs(2, short_pick(20.0));
   std::vector<plant::Seedling> ss(2);
@@ -438,4 +450,32 @@ TEST_CASE("config/dem_fast.json: a coarse plug whose roots' wall pull-off keeps 
   // Same step rule: the coarse plug's step grows with its smallest radius.
   CHECK(fast.dt_fraction_of_rayleigh == dflt.dt_fraction_of_rayleigh);
   CHECK(fast.rotational_inertia_scale == dflt.rotational_inertia_scale);
+}
+
+TEST_CASE("fast engine: the same plug, bonds and outcome scale as the reference, not the same bits") {
+  // The fast engine reorders the particles along a Morton curve and bonds the same pairs (the
+  // draw is in the packing's order); its float kernels round differently, so a pick is another
+  // realisation of the same physics: equal counts, outputs near, bits not equal.
+  PlugSetup s;
+  s.params = small_plug();
+  s.params.drop_open_s = 0.0;
+  s.packing = small_packing();
+  s.seedling.seed = 3;
+  const auto c = short_pick(20.0);
+  const PickResult ref = run_pick(s, c);
+  s.params.engine = EngineKind::fast;
+  const PickResult fast = run_pick(s, c);
+  CHECK(fast.particles == ref.particles);
+  CHECK(fast.root_bonds_total == ref.root_bonds_total);
+  CHECK(fast.steps == ref.steps);
+  CHECK(fast.lifted == ref.lifted);
+  CHECK(fast.pull_out_force_n != ref.pull_out_force_n);
+  CHECK(fast.pull_out_force_n == Approx(ref.pull_out_force_n).epsilon(0.3));
+  CHECK(fast.mass_lost_fraction == Approx(ref.mass_lost_fraction).margin(0.08));
+}
+
+TEST_CASE("DEM params: engine is reference or fast, anything else named") {
+  CHECK(dem_params_from_json({{"engine", "fast"}}).engine == EngineKind::fast);
+  CHECK(dem_params_from_json({{"engine", "reference"}}).engine == EngineKind::reference);
+  CHECK_THROWS_WITH(dem_params_from_json({{"engine", "quick"}}, "p.json"), Catch::Contains("p.json: engine"));
 }

@@ -275,6 +275,167 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel(Wa
     b.tz[l] = roll ? rz : tqz;
   }
 }
+
+// ---- fast engine (EngineKind::fast): the same laws in single precision ----------------
+// Positions, velocities, springs' storage and the force sums stay double; what a lane needs
+// is formed in double in the gather (separations, and the two differences that cancel:
+// (ri + rj)^2 - d^2 for the overlap and d^2 - L0^2 for a bond's stretch) and only then
+// rounded to float, so no float subtraction loses the small overlap or stretch.
+
+struct PairBatchF {
+  static constexpr int kLanes = 64;
+  std::size_t k[kLanes];
+  int i[kLanes], j[kLanes];
+  // In: as PairBatch, plus gap2 = (ri + rj)^2 - d^2 > 0 (m^2).
+  float dx[kLanes], dy[kLanes], dz[kLanes], d2[kLanes], gap2[kLanes], ri[kLanes], rj[kLanes];
+  float vx[kLanes], vy[kLanes], vz[kLanes];
+  float wsx[kLanes], wsy[kLanes], wsz[kLanes], wrx[kLanes], wry[kLanes], wrz[kLanes];
+  float shx[kLanes], shy[kLanes], shz[kLanes];
+  float reff[kLanes], damp[kLanes], ieff[kLanes];
+  float fx[kLanes], fy[kLanes], fz[kLanes];
+  float tix[kLanes], tiy[kLanes], tiz[kLanes], tjx[kLanes], tjy[kLanes], tjz[kLanes];
+  float fn[kLanes], ov[kLanes];
+};
+
+// pair_kernel() in float; the overlap as gap2 / (ri + rj + d) (no cancellation).
+__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel_f(PairBatchF& b, int count,
+                                                                                 const PairLawConsts& cd) {
+  const float coh = static_cast<float>(cd.coh), gs = static_cast<float>(cd.gs),
+              dto = static_cast<float>(cd.damp_t_over_n), mu = static_cast<float>(cd.friction),
+              mur = static_cast<float>(cd.rolling), dt = static_cast<float>(cd.dt);
+  const float kn_pre = static_cast<float>(4.0 / 3.0 * cd.es), inv_dt = static_cast<float>(1.0 / cd.dt);
+  const bool rolling_on = cd.rolling > 0;
+  constexpr float kPiQ = static_cast<float>(kPi / 4.0);
+  for (int l = 0; l < count; ++l) {
+    const float ri = b.ri[l], rj = b.rj[l], d2 = b.d2[l];
+    const float rs = ri + rj;
+    const float d = std::sqrt(d2);
+    const float inv_d = 1.0f / d;
+    const float ov = b.gap2[l] / (rs + d);
+    const float nx = b.dx[l] * inv_d, ny = b.dy[l] * inv_d, nz = b.dz[l] * inv_d;
+    const float reff = b.reff[l];
+    const float rvx = b.vx[l] - (b.wsy[l] * nz - b.wsz[l] * ny);
+    const float rvy = b.vy[l] - (b.wsz[l] * nx - b.wsx[l] * nz);
+    const float rvz = b.vz[l] - (b.wsx[l] * ny - b.wsy[l] * nx);
+    const float vn = rvx * nx + rvy * ny + rvz * nz;
+    const float vtx = rvx - vn * nx, vty = rvy - vn * ny, vtz = rvz - vn * nz;
+    const float sq = std::sqrt(reff * ov);
+    const float kn = kn_pre * sq;
+    const float gn = b.damp[l] * std::sqrt(sq);
+    const float fn_el = kn * ov - gn * vn;
+    // The lens circle's area, -(d - rs) written as ov.
+    const float area = kPiQ * (ov * (d + ri - rj) * (d - ri + rj) * (d + rs)) / d2;
+    const float fn = fn_el - coh * area;
+    const float kt = 8.0f * gs * sq;
+    const float gt = dto * gn;
+    // advance_spring
+    float sx = b.shx[l], sy = b.shy[l], sz = b.shz[l];
+    {
+      const float s2 = sx * sx + sy * sy + sz * sz;
+      const float sn = sx * nx + sy * ny + sz * nz;
+      const float px = sx - sn * nx, py = sy - sn * ny, pz = sz - sn * nz;
+      const float p2 = px * px + py * py + pz * pz;
+      const float scale = std::sqrt(s2 / p2);
+      const bool keep = s2 == 0.0f, flat = p2 == 0.0f;
+      sx = (keep ? sx : (flat ? 0.0f : scale * px)) + dt * vtx;
+      sy = (keep ? sy : (flat ? 0.0f : scale * py)) + dt * vty;
+      sz = (keep ? sz : (flat ? 0.0f : scale * pz)) + dt * vtz;
+    }
+    // capped_spring_force
+    const float fmax = mu * std::fabs(fn);
+    const float sh2 = sx * sx + sy * sy + sz * sz;
+    const bool slip = kt * kt * sh2 > fmax * fmax;
+    const float fs = kt * std::sqrt(sh2);
+    const float cap = fs > 0 ? fmax / fs : 0.0f;
+    const float stx = -kt * sx - gt * vtx, sty = -kt * sy - gt * vty, stz = -kt * sz - gt * vtz;
+    sx = slip ? cap * sx : sx;
+    sy = slip ? cap * sy : sy;
+    sz = slip ? cap * sz : sz;
+    const float ftx = slip ? -kt * sx : stx, fty = slip ? -kt * sy : sty, ftz = slip ? -kt * sz : stz;
+    b.shx[l] = sx;
+    b.shy[l] = sy;
+    b.shz[l] = sz;
+    b.fn[l] = fn;
+    b.ov[l] = ov;
+    b.fx[l] = fn * nx + ftx;
+    b.fy[l] = fn * ny + fty;
+    b.fz[l] = fn * nz + ftz;
+    const float cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
+    const float tix = -ri * cx, tiy = -ri * cy, tiz = -ri * cz;
+    const float tjx = -rj * cx, tjy = -rj * cy, tjz = -rj * cz;
+    const float wrx = b.wrx[l], wry = b.wry[l], wrz = b.wrz[l];
+    const float w2 = wrx * wrx + wry * wry + wrz * wrz;
+    const float wm = std::sqrt(w2);
+    const float tr = std::min(mur * std::fabs(fn) * reff, wm * b.ieff[l] * inv_dt);
+    const float tw = tr / wm;
+    const bool roll = rolling_on & (w2 > 0);
+    b.tix[l] = roll ? tix - tw * wrx : tix;
+    b.tiy[l] = roll ? tiy - tw * wry : tiy;
+    b.tiz[l] = roll ? tiz - tw * wrz : tiz;
+    b.tjx[l] = roll ? tjx + tw * wrx : tjx;
+    b.tjy[l] = roll ? tjy + tw * wry : tjy;
+    b.tjz[l] = roll ? tjz + tw * wrz : tjz;
+  }
+}
+
+struct BondBatchF {
+  static constexpr int kLanes = 64;
+  // In: separation i - j (m), dd = d^2 - L0^2 (m^2), radius-weighted spin sum, relative
+  // velocity, shear spring (in and out).
+  float dx[kLanes], dy[kLanes], dz[kLanes], dd[kLanes], wsx[kLanes], wsy[kLanes], wsz[kLanes];
+  float vx[kLanes], vy[kLanes], vz[kLanes], usx[kLanes], usy[kLanes], usz[kLanes];
+  float fx[kLanes], fy[kLanes], fz[kLanes], cx[kLanes], cy[kLanes], cz[kLanes];
+  bool broken[kLanes];
+};
+
+// bond_kernel() in float; the stretch as dd / (d + L0).
+__attribute__((target_clones("avx512f", "avx2", "default"))) void bond_kernel_f(
+    BondBatchF& b, const BondConsts& k, int count, double dt_d) {
+  const float dt = static_cast<float>(dt_d);
+  for (int l = 0; l < count; ++l) {
+    const float dx = b.dx[l], dy = b.dy[l], dz = b.dz[l];
+    const float d = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const float inv_d = 1.0f / d;
+    const float nx = dx * inv_d, ny = dy * inv_d, nz = dz * inv_d;
+    const float rvx = b.vx[l] - (b.wsy[l] * nz - b.wsz[l] * ny);
+    const float rvy = b.vy[l] - (b.wsz[l] * nx - b.wsx[l] * nz);
+    const float rvz = b.vz[l] - (b.wsx[l] * ny - b.wsy[l] * nx);
+    const float vn = rvx * nx + rvy * ny + rvz * nz;
+    const float vtx = rvx - vn * nx, vty = rvy - vn * ny, vtz = rvz - vn * nz;
+    const float len0 = static_cast<float>(k.len0[l]);
+    const float stretch = b.dd[l] / (d + len0);
+    float ux = b.usx[l], uy = b.usy[l], uz = b.usz[l];
+    {
+      const float s2 = ux * ux + uy * uy + uz * uz;
+      const float sn = ux * nx + uy * ny + uz * nz;
+      const float px = ux - sn * nx, py = uy - sn * ny, pz = uz - sn * nz;
+      const float p2 = px * px + py * py + pz * pz;
+      const float scale = std::sqrt(s2 / p2);
+      const bool keep = s2 == 0.0f, flat = p2 == 0.0f;
+      ux = (keep ? ux : (flat ? 0.0f : scale * px)) + dt * vtx;
+      uy = (keep ? uy : (flat ? 0.0f : scale * py)) + dt * vty;
+      uz = (keep ? uz : (flat ? 0.0f : scale * pz)) + dt * vtz;
+    }
+    const float fn_el = static_cast<float>(k.kn[l]) * stretch;
+    const float ks = static_cast<float>(k.ks[l]);
+    const float fsx = -ks * ux, fsy = -ks * uy, fsz = -ks * uz;
+    const float a = static_cast<float>(k.area[l]);
+    const float fs2 = fsx * fsx + fsy * fsy + fsz * fsz;
+    b.broken[l] = (fn_el > static_cast<float>(k.sig[l]) * a) | (fs2 > static_cast<float>(k.tau[l]) * a * (static_cast<float>(k.tau[l]) * a));
+    b.usx[l] = ux;
+    b.usy[l] = uy;
+    b.usz[l] = uz;
+    const float fnv = -fn_el - static_cast<float>(k.gn[l]) * vn;
+    const float gs = static_cast<float>(k.gs[l]);
+    const float ftx = fsx - gs * vtx, fty = fsy - gs * vty, ftz = fsz - gs * vtz;
+    b.fx[l] = fnv * nx + ftx;
+    b.fy[l] = fnv * ny + fty;
+    b.fz[l] = fnv * nz + ftz;
+    b.cx[l] = ny * ftz - nz * fty;
+    b.cy[l] = nz * ftx - nx * ftz;
+    b.cz[l] = nx * fty - ny * ftx;
+  }
+}
 }  // namespace
 
 const char* force_kernel_isa() {
@@ -700,8 +861,13 @@ void Engine::compute_forces() {
   // neighbour-list order, the bonds in bond order, the walls then the needles in (object,
   // particle) order.
   clear_forces();
-  pair_forces();
-  bond_forces();
+  if (params_.engine == EngineKind::fast) {
+    pair_forces_fast();
+    bond_forces_fast();
+  } else {
+    pair_forces();
+    bond_forces();
+  }
   obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
   WallGather walls(*this);
   plane_forces(walls);
@@ -880,6 +1046,174 @@ void Engine::bond_forces() {
       const double ri = pr[i], rj = pr[j];
       ptx[i] -= ri * bb.cx[l]; pty[i] -= ri * bb.cy[l]; ptz[i] -= ri * bb.cz[l];
       ptx[j] -= rj * bb.cx[l]; pty[j] -= rj * bb.cy[l]; ptz[j] -= rj * bb.cz[l];
+    }
+  }
+}
+
+// pair_forces() with the float kernel (EngineKind::fast); the same walk, order and sums.
+void Engine::pair_forces_fast() {
+  const std::size_t n = r.size();
+  const double* __restrict px = x.data();
+  const double* __restrict py = y.data();
+  const double* __restrict pz = z.data();
+  const double* __restrict pvx = vx.data();
+  const double* __restrict pvy = vy.data();
+  const double* __restrict pvz = vz.data();
+  const double* __restrict pwx = wx.data();
+  const double* __restrict pwy = wy.data();
+  const double* __restrict pwz = wz.data();
+  const double* __restrict pr = r.data();
+  const double* __restrict pinv_i = inv_i.data();
+  double* __restrict pfx = fx.data();
+  double* __restrict pfy = fy.data();
+  double* __restrict pfz = fz.data();
+  double* __restrict ptx = tx.data();
+  double* __restrict pty = ty.data();
+  double* __restrict ptz = tz.data();
+  PairLawConsts law;
+  law.coh = pp_.cohesion_j_m3 * cohesion_scale_;
+  law.es = pp_.e_star_pa;
+  law.gs = pp_.g_star_pa;
+  law.damp_t_over_n = std::sqrt(4.0 * law.gs / law.es);
+  law.friction = pp_.friction;
+  law.rolling = pp_.rolling_friction;
+  law.dt = dt_;
+  const std::size_t* __restrict off = nb_off_.data();
+  const int* __restrict nbj = nb_j_.data();
+  const double* __restrict preff = pair_reff_.data();
+  const double* __restrict pdamp = pair_damp_.data();
+  double* __restrict psh = shear_.data();
+  double* __restrict pfn = pair_fn_.data();
+  double* __restrict pov = pair_ov_.data();
+  PairBatchF bt;
+  int lanes = 0;
+  auto flush = [&] {
+    pair_kernel_f(bt, lanes, law);
+    for (int l = 0; l < lanes; ++l) {
+      const std::size_t k = bt.k[l];
+      const auto i = static_cast<std::size_t>(bt.i[l]), j = static_cast<std::size_t>(bt.j[l]);
+      pfn[k] = bt.fn[l];
+      pov[k] = bt.ov[l];
+      psh[3 * k] = bt.shx[l];
+      psh[3 * k + 1] = bt.shy[l];
+      psh[3 * k + 2] = bt.shz[l];
+      const double ffx = bt.fx[l], ffy = bt.fy[l], ffz = bt.fz[l];
+      pfx[i] += ffx; pfy[i] += ffy; pfz[i] += ffz;
+      pfx[j] -= ffx; pfy[j] -= ffy; pfz[j] -= ffz;
+      ptx[i] += bt.tix[l]; pty[i] += bt.tiy[l]; ptz[i] += bt.tiz[l];
+      ptx[j] += bt.tjx[l]; pty[j] += bt.tjy[l]; ptz[j] += bt.tjz[l];
+    }
+    lanes = 0;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const double xi = px[i], yi = py[i], zi = pz[i], ri = pr[i];
+    for (std::size_t k = off[i]; k < off[i + 1]; ++k) {
+      const auto j = static_cast<std::size_t>(nbj[k]);
+      const double dx = xi - px[j], dy = yi - py[j], dz = zi - pz[j];
+      const double d2 = dx * dx + dy * dy + dz * dz;
+      const double rj = pr[j];
+      const double rs = ri + rj;
+      const double gap2 = rs * rs - d2;
+      if (!(gap2 > 0.0)) {
+        psh[3 * k] = psh[3 * k + 1] = psh[3 * k + 2] = 0.0;
+        pfn[k] = 0.0;
+        pov[k] = 0.0;
+        continue;
+      }
+      const int l = lanes++;
+      bt.k[l] = k;
+      bt.i[l] = static_cast<int>(i);
+      bt.j[l] = static_cast<int>(j);
+      bt.dx[l] = static_cast<float>(dx); bt.dy[l] = static_cast<float>(dy); bt.dz[l] = static_cast<float>(dz);
+      bt.d2[l] = static_cast<float>(d2);
+      bt.gap2[l] = static_cast<float>(gap2);
+      bt.ri[l] = static_cast<float>(ri); bt.rj[l] = static_cast<float>(rj);
+      bt.vx[l] = static_cast<float>(pvx[i] - pvx[j]);
+      bt.vy[l] = static_cast<float>(pvy[i] - pvy[j]);
+      bt.vz[l] = static_cast<float>(pvz[i] - pvz[j]);
+      bt.wsx[l] = static_cast<float>(ri * pwx[i] + rj * pwx[j]);
+      bt.wsy[l] = static_cast<float>(ri * pwy[i] + rj * pwy[j]);
+      bt.wsz[l] = static_cast<float>(ri * pwz[i] + rj * pwz[j]);
+      bt.wrx[l] = static_cast<float>(pwx[i] - pwx[j]);
+      bt.wry[l] = static_cast<float>(pwy[i] - pwy[j]);
+      bt.wrz[l] = static_cast<float>(pwz[i] - pwz[j]);
+      bt.shx[l] = static_cast<float>(psh[3 * k]);
+      bt.shy[l] = static_cast<float>(psh[3 * k + 1]);
+      bt.shz[l] = static_cast<float>(psh[3 * k + 2]);
+      bt.reff[l] = static_cast<float>(preff[k]);
+      bt.damp[l] = static_cast<float>(pdamp[k]);
+      bt.ieff[l] = static_cast<float>(1.0 / (pinv_i[i] + pinv_i[j]));
+      if (lanes == PairBatchF::kLanes) flush();
+    }
+  }
+  if (lanes > 0) flush();
+}
+
+// bond_forces() with the float kernel (EngineKind::fast).
+void Engine::bond_forces_fast() {
+  const double* __restrict px = x.data();
+  const double* __restrict py = y.data();
+  const double* __restrict pz = z.data();
+  const double* __restrict pvx = vx.data();
+  const double* __restrict pvy = vy.data();
+  const double* __restrict pvz = vz.data();
+  const double* __restrict pwx = wx.data();
+  const double* __restrict pwy = wy.data();
+  const double* __restrict pwz = wz.data();
+  const double* __restrict pr = r.data();
+  double* __restrict pfx = fx.data();
+  double* __restrict pfy = fy.data();
+  double* __restrict pfz = fz.data();
+  double* __restrict ptx = tx.data();
+  double* __restrict pty = ty.data();
+  double* __restrict ptz = tz.data();
+  BondBatchF bb;
+  double* __restrict pb_us = b_us_.data();
+  const double* __restrict plen0 = b_len0_.data();
+  const std::size_t nbonds = b_i_.size();
+  for (std::size_t b0 = 0; b0 < nbonds; b0 += BondBatchF::kLanes) {
+    const int count = static_cast<int>(std::min<std::size_t>(BondBatchF::kLanes, nbonds - b0));
+    for (int l = 0; l < count; ++l) {
+      const std::size_t b = b0 + static_cast<std::size_t>(l);
+      const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
+      const double ri = pr[i], rj = pr[j];
+      const double dx = px[i] - px[j], dy = py[i] - py[j], dz = pz[i] - pz[j];
+      bb.dx[l] = static_cast<float>(dx); bb.dy[l] = static_cast<float>(dy); bb.dz[l] = static_cast<float>(dz);
+      bb.dd[l] = static_cast<float>(dx * dx + dy * dy + dz * dz - plen0[b] * plen0[b]);
+      bb.wsx[l] = static_cast<float>(ri * pwx[i] + rj * pwx[j]);
+      bb.wsy[l] = static_cast<float>(ri * pwy[i] + rj * pwy[j]);
+      bb.wsz[l] = static_cast<float>(ri * pwz[i] + rj * pwz[j]);
+      bb.vx[l] = static_cast<float>(pvx[i] - pvx[j]);
+      bb.vy[l] = static_cast<float>(pvy[i] - pvy[j]);
+      bb.vz[l] = static_cast<float>(pvz[i] - pvz[j]);
+      bb.usx[l] = static_cast<float>(pb_us[3 * b]);
+      bb.usy[l] = static_cast<float>(pb_us[3 * b + 1]);
+      bb.usz[l] = static_cast<float>(pb_us[3 * b + 2]);
+    }
+    const BondConsts bc{b_len0_.data() + b0, b_kn_.data() + b0, b_ks_.data() + b0,
+                        b_gn_.data() + b0, b_gs_.data() + b0, b_area_.data() + b0,
+                        b_sig_.data() + b0, b_tau_.data() + b0, b_fn_safe_.data() + b0,
+                        b_fs2_safe_.data() + b0};
+    bond_kernel_f(bb, bc, count, dt_);
+    for (int l = 0; l < count; ++l) {
+      const std::size_t b = b0 + static_cast<std::size_t>(l);
+      if (!b_alive_[b]) continue;
+      if (bb.broken[l]) {
+        b_alive_[b] = 0;
+        ++bonds_broken_;
+        continue;
+      }
+      const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
+      pb_us[3 * b] = bb.usx[l];
+      pb_us[3 * b + 1] = bb.usy[l];
+      pb_us[3 * b + 2] = bb.usz[l];
+      const double ffx = bb.fx[l], ffy = bb.fy[l], ffz = bb.fz[l];
+      pfx[i] += ffx; pfy[i] += ffy; pfz[i] += ffz;
+      pfx[j] -= ffx; pfy[j] -= ffy; pfz[j] -= ffz;
+      const double ri = pr[i], rj = pr[j];
+      const double ccx = bb.cx[l], ccy = bb.cy[l], ccz = bb.cz[l];
+      ptx[i] -= ri * ccx; pty[i] -= ri * ccy; ptz[i] -= ri * ccz;
+      ptx[j] -= rj * ccx; pty[j] -= rj * ccy; ptz[j] -= rj * ccz;
     }
   }
 }

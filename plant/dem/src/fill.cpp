@@ -91,6 +91,7 @@ Packing fill_cell(const DemParams& params, const CellGeometry& cell, std::uint64
   fp.dt_s = 0.0;
   fp.inertia_scale = 1.0;  // the packing is physical whatever the pick uses
   fp.rotational_inertia_scale = 1.0;
+  fp.engine = EngineKind::reference;  // one packing for both engines (not in packing_key)
   Engine e(fp);
   e.set_cell(cell);
   e.set_particles(to_m(x), to_m(y), to_m(z), to_m(r));

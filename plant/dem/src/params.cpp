@@ -67,10 +67,12 @@ void read_pair(JsonReader& r, const char* key, PairCoefficients& c) {
 }
 }  // namespace
 
+const char* engine_name(EngineKind k) { return k == EngineKind::fast ? "fast" : "reference"; }
+
 DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where) {
   DemParams p;
   JsonReader r(j, where);
-  r.check_keys({"particle", "needle", "cell", "particle_particle", "particle_needle",
+  r.check_keys({"engine", "particle", "needle", "cell", "particle_particle", "particle_needle",
               "particle_cell", "gravity_m_s2", "target_particles", "radius_ratio",
               "radius_min_mm", "expected_solid_fraction", "dt_fraction_of_rayleigh", "dt_s", "fill_dt_fraction_of_rayleigh", "inertia_scale", "rotational_inertia_scale",
               "skin_mm", "fill_fall_s", "fill_rest_s", "fill_overfill", "bond_gap_factor",
@@ -84,6 +86,7 @@ DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where
   read_pair(r, "particle_particle", p.particle_particle);
   read_pair(r, "particle_needle", p.particle_needle);
   read_pair(r, "particle_cell", p.particle_cell);
+  r.read("engine", p.engine, {{"reference", EngineKind::reference}, {"fast", EngineKind::fast}});
   r.read("gravity_m_s2", p.gravity_m_s2, 0.0, 100.0);
   r.read("target_particles", p.target_particles, 10, 200000);
   r.read("radius_ratio", p.radius_ratio, 1.0, 5.0);

@@ -56,7 +56,44 @@ int zone_of(double x_mm, double z_mm, double top_mm, double offset_x_mm) {
   return layer * 6 + col;
 }
 
-Engine make_engine(const PlugSetup& s) {
+// The order a pick's engine holds the packing's particles in: the packing's own for the
+// reference engine; for the fast one a Morton (Z-order) curve over the plug, so that
+// neighbours in space are near in memory (10 bits an axis over the bounding box; ties keep
+// the packing's order). order[e] = packing index of engine particle e.
+std::vector<std::size_t> particle_order(const PlugSetup& s) {
+  const Packing& pk = *s.packing;
+  std::vector<std::size_t> order(pk.size());
+  for (std::size_t i = 0; i < pk.size(); ++i) order[i] = i;
+  if (s.params.engine != EngineKind::fast || pk.size() < 2) return order;
+  double lo[3] = {1e30, 1e30, 1e30}, hi[3] = {-1e30, -1e30, -1e30};
+  const std::vector<double>* c[3] = {&pk.x_mm, &pk.y_mm, &pk.z_mm};
+  for (std::size_t i = 0; i < pk.size(); ++i)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], (*c[a])[i]);
+      hi[a] = std::max(hi[a], (*c[a])[i]);
+    }
+  auto spread = [](std::uint64_t v) {  // 10 bits to every third of 30
+    v &= 0x3ff;
+    v = (v | (v << 16)) & 0x030000FFull;
+    v = (v | (v << 8)) & 0x0300F00Full;
+    v = (v | (v << 4)) & 0x030C30C3ull;
+    v = (v | (v << 2)) & 0x09249249ull;
+    return v;
+  };
+  std::vector<std::uint64_t> code(pk.size());
+  for (std::size_t i = 0; i < pk.size(); ++i) {
+    std::uint64_t k = 0;
+    for (int a = 0; a < 3; ++a) {
+      const double u = ((*c[a])[i] - lo[a]) / std::max(hi[a] - lo[a], 1e-12);
+      k |= spread(static_cast<std::uint64_t>(std::clamp(u, 0.0, 1.0) * 1023.0)) << a;
+    }
+    code[i] = k;
+  }
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return code[a] < code[b]; });
+  return order;
+}
+
+Engine make_engine(const PlugSetup& s, const std::vector<std::size_t>& order) {
   if (!s.packing) throw rowfeed::ConfigError("dem: pick without a packing");
   const Packing& pk = *s.packing;
   DemParams ep = s.params;
@@ -65,20 +102,29 @@ Engine make_engine(const PlugSetup& s) {
   Engine e(ep);
   e.set_cell(pk.cell);
   std::vector<double> x(pk.size()), y(pk.size()), z(pk.size()), r(pk.size());
-  for (std::size_t i = 0; i < pk.size(); ++i) {
-    x[i] = pk.x_mm[i] * 1e-3;
-    y[i] = pk.y_mm[i] * 1e-3;
-    z[i] = pk.z_mm[i] * 1e-3;
-    r[i] = pk.r_mm[i] * 1e-3;
+  std::vector<int> slot(pk.size());  // engine index of packing particle i
+  for (std::size_t k = 0; k < pk.size(); ++k) {
+    const std::size_t i = order[k];
+    slot[i] = static_cast<int>(k);
+    x[k] = pk.x_mm[i] * 1e-3;
+    y[k] = pk.y_mm[i] * 1e-3;
+    z[k] = pk.z_mm[i] * 1e-3;
+    r[k] = pk.r_mm[i] * 1e-3;
   }
   e.set_particles(x, y, z, r);
   e.set_cohesion_scale(s.params.moisture_factor(s.seedling.moisture_pct));
   // Root bonds: near neighbours, probability by zone, strength by root binding and age
-  // (taller seedling = older = more root mass; assumed linear around 50 mm).
+  // (taller seedling = older = more root mass; assumed linear around 50 mm). Drawn in the
+  // packing's pair order whatever the engine's order, so both engines bond the same pairs.
   const DemParams& p = s.params;
   const double age = std::clamp(0.5 + 0.5 * s.seedling.height_mm / 50.0, 0.25, 2.0);
   const double strength = std::max(s.seedling.root_binding, 0.0) * age;
   SplitMix64 rng{s.seedling.seed ^ 0xB0DDull};
+  struct Drawn {
+    int i, j, zone;
+    double sig, tau;
+  };
+  std::vector<Drawn> bonds;
   if (strength > 0 && p.bond_probability > 0) {
     for (std::size_t i = 0; i < pk.size(); ++i)
       for (std::size_t j = i + 1; j < pk.size(); ++j) {
@@ -93,11 +139,16 @@ Engine make_engine(const PlugSetup& s) {
         const double u = rng.uniform(), v = rng.uniform();
         if (u >= p.bond_probability * w) continue;
         const double scatter = 0.6 + 0.8 * v;  // +-40 % strength scatter
-        e.add_bond(static_cast<int>(i), static_cast<int>(j),
-                   p.bond_tensile_pa * strength * scatter, p.bond_shear_pa * strength * scatter,
-                   zone);
+        const int a = slot[i], b = slot[j];
+        bonds.push_back({std::min(a, b), std::max(a, b), zone, p.bond_tensile_pa * strength * scatter,
+                         p.bond_shear_pa * strength * scatter});
       }
   }
+  // Reordered particles: the bonds in the engine's (i, j) order too, for the bond kernel's gathers.
+  if (p.engine == EngineKind::fast)
+    std::stable_sort(bonds.begin(), bonds.end(),
+                     [](const Drawn& a, const Drawn& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
+  for (const Drawn& b : bonds) e.add_bond(b.i, b.j, b.sig, b.tau, b.zone);
   return e;
 }
 
@@ -323,7 +374,8 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
     path = hu2022_path(cond.insertion_depth_mm > 0 ? cond.insertion_depth_mm : 34.0,
                         cond.clamp_start_depth_mm,
                         cond.insertion_speed_mm_s > 0 ? cond.insertion_speed_mm_s : 280.0);
-  Engine e = make_engine(setup);
+  const std::vector<std::size_t> order = particle_order(setup);
+  Engine e = make_engine(setup, order);
   const Packing& pk = *setup.packing;
   const double top = pk.top_mm;
   if (p.lift_clearance_mm > 0) extend_lift(path, pk.cell.depth_mm + p.lift_clearance_mm, 0.03);
@@ -435,9 +487,9 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
   if (best >= 0)
     for (std::size_t i = 0; i < n; ++i)
       if (uf.find(static_cast<int>(i)) == best &&
-          (e.z[i] - pk.z_mm[i] * 1e-3) * 1e3 >= 0.5 * lift_final) {
+          (e.z[i] - pk.z_mm[order[i]] * 1e-3) * 1e3 >= 0.5 * lift_final) {
         cm += e.mass_kg(i);
-        cz += e.mass_kg(i) * (e.z[i] - pk.z_mm[i] * 1e-3);  // its own rise
+        cz += e.mass_kg(i) * (e.z[i] - pk.z_mm[order[i]] * 1e-3);  // its own rise
         cvz += e.mass_kg(i) * e.vz[i];
       }
   const double frac = cm / std::max(mass, 1e-30);
@@ -452,7 +504,7 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
     std::vector<char> keep(n, 0);
     for (std::size_t i = 0; i < n; ++i)
       keep[i] = uf.find(static_cast<int>(i)) == best &&
-                (e.z[i] - pk.z_mm[i] * 1e-3) * 1e3 >= 0.5 * lift_final;
+                (e.z[i] - pk.z_mm[order[i]] * 1e-3) * 1e3 >= 0.5 * lift_final;
     e.keep_particles(keep);
     const DropResult d = drop_phase(e, p, q, path.front().tip_gap_mm, top, a, frames);
     res.drop_simulated = true;
@@ -469,7 +521,7 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
 
 std::vector<std::pair<double, double>> compression_test(const PlugSetup& setup, double max_mm,
                                                         double step_mm, double speed_mm_s) {
-  Engine e = make_engine(setup);
+  Engine e = make_engine(setup, particle_order(setup));
   for (int k = 1; k <= 4; ++k) e.plane(k).active = false;
   double ext = 0.0;
   for (std::size_t i = 0; i < e.size(); ++i) ext = std::max(ext, std::fabs(e.x[i]) + e.r[i]);

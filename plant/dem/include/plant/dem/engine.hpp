@@ -124,6 +124,8 @@ class Engine {
   void clear_forces();  // gravity, no torque
   void pair_forces();   // particle-particle contacts
   void bond_forces();
+  void pair_forces_fast();  // the same in single-precision kernels (EngineKind::fast)
+  void bond_forces_fast();
   struct WallGather;    // wall and needle contacts in touch, batched for the wall kernel
   void plane_forces(WallGather& g);
   void capsule_forces(WallGather& g);

@@ -36,6 +36,16 @@ struct CellGeometry {
   double volume_mm3() const;
 };
 
+/// Which force kernels a pick runs (`DemParams::engine`, JSON "engine": "reference" | "fast").
+/// reference: the double-precision path of sessions 1-5, every bit as it was (kept as the
+/// yardstick of `rowfeed dem --validate`). fast: the same laws with single-precision pair and
+/// bond kernels (positions, velocities and force sums stay double); not bit-identical to the
+/// reference, agreeing with it within its seed-to-seed error (docs/dem.md, Validation harness).
+/// Either is bit-reproducible for a seed on any thread count. Filling always runs the
+/// reference (a packing is shared by both).
+enum class EngineKind { reference, fast };
+const char* engine_name(EngineKind k);
+
 /// Everything the DEM needs besides geometry, packing and seedling. Defaults: HU et al. 2022
 /// Table 6 for materials and coefficients, LIGGGHTS peer deck for what Table 6 lacks.
 struct DemParams {
@@ -54,6 +64,7 @@ struct DemParams {
   double radius_min_mm = 0.0;         ///< > 0: use this instead of deriving it from the count
   double expected_solid_fraction = 0.53;  ///< for deriving r_min (peer packing: 0.531)
 
+  EngineKind engine = EngineKind::reference;  ///< force kernels of a pick (see EngineKind)
   double dt_fraction_of_rayleigh = 0.2;  ///< dt = this * Rayleigh time of the smallest particle
   double dt_s = 0.0;                      ///< > 0: fixed time step instead
   double skin_mm = 0.0;                   ///< Verlet skin; 0 = 0.4 * r_min (peer: 0.2 mm at 0.5 mm)
