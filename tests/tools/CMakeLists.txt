@@ -30,3 +30,10 @@ foreach(engine slurm parallel)
   set_tests_properties(tools:sweep_cluster:${engine} PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
                        LABELS "sweep;cluster" RUN_SERIAL TRUE)
 endforeach()
+
+# Issue #17: the DEM validation harness's small set (4 HU et al. 2022 picks at depth 34 / clamp 4
+# and 4 machine picks at 24/min) through the reference and the fast engine; fails (exit 1) when
+# the fast engine's mean of an output is further from the reference's than its standard error.
+add_test(NAME tools:dem_validate_small
+         COMMAND $<TARGET_FILE:rowfeed> dem --validate --small --no-progress --threads 2)
+set_tests_properties(tools:dem_validate_small PROPERTIES TIMEOUT 600 PROCESSORS 2 LABELS "dem")

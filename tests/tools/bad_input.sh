@@ -112,6 +112,8 @@ numbers)
   expect 2 "--root-binding: -1 not in [0.05, 5]" "$B" dem --root-binding -1 --depth 34 --clamp-start 4
   expect 2 "--height: -1 not in [10, 200] mm" "$B" dem --height -1 --depth 34 --clamp-start 4
   expect 2 "--tray: 99 not in {72,105,128}" "$B" dem --tray 99 --depth 34 --clamp-start 4
+  expect 2 "dem: --small: only with --validate" "$B" dem --small --depth 34 --clamp-start 4
+  expect 2 "dem: --engine: --validate runs both engines" "$B" dem --validate --engine fast
   expect 2 "--connect-timeout: nan is not a finite number" "$B" run --hal modbus --connect-timeout nan
   expect 2 "--cycles: -5 not in 0..1000000000000" "$B" run --cycles -5
   expect 2 "fault 'h_home:stuck_off@1e300': expected a time in [0, 1e6] s after '@', got '1e300'" \

@@ -2,6 +2,10 @@
 // time is measured here, in tools/, and passed into the results; the library reads no clock.
 #include "cmd_dem.hpp"
 
+#include "cmd_dem_validate.hpp"
+
+#include <time.h>
+
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -27,6 +31,14 @@ namespace {
 namespace dem = rowfeed::plant::dem;
 using Clock = std::chrono::steady_clock;
 
+// CPU seconds of the calling thread (the pick runs on it): less disturbed than the wall time
+// when other jobs share the cores.
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -50,6 +62,8 @@ struct DemOptions {
   double compress_mm = 0.0;
   unsigned threads = 0;
   int variants = 1;
+  bool validate = false, small = false, progress = true;
+  std::string engine;  ///< --engine: reference | fast (empty: the params' choice)
 };
 
 std::string packing_cache_dir(const std::string& option) {
@@ -65,6 +79,8 @@ dem::DemParams load_params(const DemOptions& o) {
     p.target_particles = o.particles;
     p.radius_min_mm = 0.0;
   }
+  if (o.engine == "reference") p.engine = dem::EngineKind::reference;
+  else if (o.engine == "fast") p.engine = dem::EngineKind::fast;
   return p;
 }
 
@@ -198,6 +214,19 @@ void run_dem(const DemOptions& o) {
   // Outputs that cannot be written are found before minutes of simulation, not after.
   for (const std::string* out : {&o.json_path, &o.fit_path})
     if (!out->empty()) check_writable(*out);
+  if (o.small && !o.validate) throw rowfeed::ConfigError("dem: --small: only with --validate");
+  if (o.validate) {
+    if (!o.engine.empty()) throw rowfeed::ConfigError("dem: --engine: --validate runs both engines");
+    ValidateOptions v;
+    v.params = load_params(o);
+    v.cache_dir = packing_cache_dir(o.cache_dir);
+    v.json_path = o.json_path;
+    v.small = o.small;
+    v.progress = o.progress;
+    v.threads = o.threads;
+    v.common = o.common;
+    return run_dem_validate(v);
+  }
   if (!o.check_path.empty()) return run_check_surrogate(o);
   if (!o.fit_path.empty()) return run_fit(o);
   if (!o.replay_path.empty()) return run_replay(o);
@@ -242,10 +271,10 @@ void run_dem(const DemOptions& o) {
     create_vtk_dir(o.vtk_dir);
     setup.vtk_dir = o.vtk_dir;
   }
-  std::printf("time step %.3g s = %.3f x Rayleigh time %.3g s (r = %.3f mm, inertia x%g, spin inertia x%g)\n",
+  std::printf("time step %.3g s = %.3f x Rayleigh time %.3g s (r = %.3f mm, inertia x%g, spin inertia x%g), %s engine\n",
               params.dt_s > 0 ? params.dt_s : params.dt_fraction_of_rayleigh * tr,
               params.dt_s > 0 ? params.dt_s / tr : params.dt_fraction_of_rayleigh, tr, pk.r_min_mm,
-              params.inertia_scale, params.rotational_inertia_scale);
+              params.inertia_scale, params.rotational_inertia_scale, dem::engine_name(params.engine));
   t0 = Clock::now();
   dem::PickResult r = dem::run_pick(setup, c);
   r.wall_s = seconds_since(t0);
@@ -281,10 +310,12 @@ struct BenchDemOptions {
   int particles = 0;
   std::string cache_dir;
   bool no_pick = false;
+  std::string engine = "reference";
 };
 
 void bench_dem(const BenchDemOptions& o) {
   dem::DemParams p;
+  p.engine = o.engine == "fast" ? dem::EngineKind::fast : dem::EngineKind::reference;
   dem::CellGeometry cell = dem::CellGeometry::for_tray(72);
   int steps = o.steps, warm = o.warm;
   if (o.peer) {
@@ -331,7 +362,9 @@ void bench_dem(const BenchDemOptions& o) {
   for (int k = 0; k < warm; ++k) e.step();
   const std::size_t builds0 = e.neighbour_builds();
   t0 = Clock::now();
+  const double lc0 = thread_cpu_s();
   for (int k = 0; k < steps; ++k) e.step();
+  const double loop_cpu = thread_cpu_s() - lc0;
   const double loop_s = seconds_since(t0);
   const double n = static_cast<double>(e.size());
   const double pss = n * steps / loop_s;
@@ -342,20 +375,23 @@ void bench_dem(const BenchDemOptions& o) {
               steps, e.dt_s(), e.dt_s() / tr, tr, loop_s, pss);
   std::printf("contacts per particle %.2f, memory %.0f bytes per particle, %zu neighbour builds, force kernels %s\n",
               cpp, bpp, e.neighbour_builds() - builds0, dem::force_kernel_isa());
-  double pick_wall = 0.0;
+  double pick_wall = 0.0, pick_cpu = 0.0;
   std::uint64_t pick_steps = 0;
   if (!o.peer && !o.no_pick) {
     auto c = dem::hu2022_conditions(72, 34.0, 4.0);
     t0 = Clock::now();
+    const double c0 = thread_cpu_s();
     const auto res = dem::run_pick(setup, c);
+    pick_cpu = thread_cpu_s() - c0;
     pick_wall = seconds_since(t0);
     pick_steps = res.steps;
     std::printf("one pick (depth 34, clamp 4, %.3f s simulated, %llu steps): %.2f s wall on 1 core\n",
                 res.sim_time_s, static_cast<unsigned long long>(res.steps), pick_wall);
   }
-  std::printf("particle_steps_per_s=%.4g contacts_per_particle=%.3f bytes_per_particle=%.0f particles=%zu steps=%d dt=%.3g dt_over_rayleigh=%.4f loop_s=%.3f pick_wall_s=%.3f pick_steps=%llu peer_problem=%d isa=%s\n",
-              pss, cpp, bpp, e.size(), steps, e.dt_s(), e.dt_s() / tr, loop_s, pick_wall,
-              static_cast<unsigned long long>(pick_steps), o.peer ? 1 : 0, dem::force_kernel_isa());
+  std::printf("particle_steps_per_s=%.4g contacts_per_particle=%.3f bytes_per_particle=%.0f particles=%zu steps=%d dt=%.3g dt_over_rayleigh=%.4f loop_s=%.3f loop_cpu_s=%.3f pick_wall_s=%.3f pick_cpu_s=%.3f pick_steps=%llu peer_problem=%d isa=%s engine=%s\n",
+              pss, cpp, bpp, e.size(), steps, e.dt_s(), e.dt_s() / tr, loop_s, loop_cpu, pick_wall, pick_cpu,
+              static_cast<unsigned long long>(pick_steps), o.peer ? 1 : 0, dem::force_kernel_isa(),
+              dem::engine_name(p.engine));
 }
 }  // namespace
 
@@ -393,7 +429,7 @@ void register_dem_commands(CLI::App& app) {
   cmd->add_option("--fit-surrogate", o->fit_path, "fit the surrogate table from DEM runs, write it here");
   cmd->add_option("--compress", o->compress_mm, "virtual compression test up to this deformation, mm")
       ->check(number_in(0.1, 20.0, "mm"));
-  cmd->add_option("--threads", o->threads, "worker threads for --fit-surrogate (0 = all cores)")
+  cmd->add_option("--threads", o->threads, "worker threads for --fit-surrogate and --validate (0 = all cores)")
       ->check(integer_in(0, 256));
   cmd->add_option("--replay", o->replay_path, "run a pick recorded by cycletest --picks (JSONL) again");
   cmd->add_option("--pick", o->replay_pick, "--replay: which record, 1 = the first line")
@@ -409,6 +445,12 @@ void register_dem_commands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--variants", o->variants, "--fit-surrogate: DEM runs per node (packings and bond draws), averaged")
       ->check(integer_in(1, 100));
+  cmd->add_flag("--validate", o->validate,
+                "run the validation set through the reference and the fast engine, compare (exit 1 if they disagree)");
+  cmd->add_flag("--small", o->small, "--validate: the small set (8 picks, the test's)");
+  cmd->add_flag("!--no-progress", o->progress, "--validate: no progress bar");
+  cmd->add_option("--engine", o->engine, "force kernels: reference (double, sessions 1-5) or fast (float kernels)")
+      ->check(CLI::IsMember({"reference", "fast"}));
   add_common_options(*cmd, o->common);
   cmd->callback([o] {
     apply_log_level(o->common.log_level);
@@ -426,6 +468,9 @@ void register_bench_dem(CLI::App& bench) {
       ->check(integer_in(20, 200000));
   cmd->add_option("--cache", o->cache_dir, "packing cache folder (default: temp dir)");
   cmd->add_flag("--no-pick", o->no_pick, "skip the one-pick wall time");
+  cmd->add_option("--engine", o->engine, "force kernels: reference (double) or fast (float kernels)")
+      ->check(CLI::IsMember({"reference", "fast"}))
+      ->capture_default_str();
   cmd->callback([o] { bench_dem(*o); });
 }
 
