@@ -470,6 +470,8 @@ TEST_CASE("fast engine: the same plug, bonds and outcome scale as the reference,
   CHECK(fast.steps == ref.steps);
   CHECK(fast.lifted == ref.lifted);
   CHECK(fast.pull_out_force_n != ref.pull_out_force_n);
+  // About two seed-to-seed standard deviations of the default plug (pull-out +-16 %, mass lost
+  // +-0.027 over 6 seeds, docs/dem.md); measured here: 1.91 against 1.68 N, 0.143 against 0.163.
   CHECK(fast.pull_out_force_n == Approx(ref.pull_out_force_n).epsilon(0.3));
   CHECK(fast.mass_lost_fraction == Approx(ref.mass_lost_fraction).margin(0.08));
 }
