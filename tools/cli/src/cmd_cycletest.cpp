@@ -1,9 +1,12 @@
 // `rowfeed cycletest`: the field trial of HU et al. 2022 (its Table 7) in simulation.
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include "tools/reports/atomic_file.hpp"
 #include "tools/cli/app.hpp"
@@ -67,14 +70,28 @@ nlohmann::json to_json(const rig::RateResult& r) {
   return j;
 }
 
+// The time left, from the rows done so far at their mean pace ("--" before the first).
+std::string time_left(double elapsed_s, int done, int total) {
+  if (done <= 0) return "--";
+  const double left = elapsed_s / done * (total - done);
+  char b[32];
+  const int t = static_cast<int>(std::lround(std::max(left, 0.0)));
+  if (t >= 60) std::snprintf(b, sizeof b, "%dm%02ds", t / 60, t % 60);
+  else std::snprintf(b, sizeof b, "%ds", t);
+  return b;
+}
+
 rig::Progress progress_bar(bool enabled, double rate) {
   if (!enabled || !isatty(STDERR_FILENO)) return {};
-  return [rate](int done, int total) {
+  const auto t0 = std::chrono::steady_clock::now();
+  return [rate, t0](int done, int total) {
     const int width = 30;
     const int filled = total ? width * done / total : width;
-    std::fprintf(stderr, "\r%4.0f/min [%.*s%*s] %d/%d rows", rate, filled,
-                 "##############################", width - filled, "", done, total);
-    if (done >= total) std::fprintf(stderr, "\r%*s\r", 60, "");
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::fprintf(stderr, "\r%4.0f/min [%.*s%*s] %d/%d rows, %s left   ", rate, filled,
+                 "##############################", width - filled, "", done, total,
+                 time_left(el, done, total).c_str());
+    if (done >= total) std::fprintf(stderr, "\r%*s\r", 70, "");
     std::fflush(stderr);
   };
 }
