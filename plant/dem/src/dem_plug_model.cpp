@@ -11,35 +11,9 @@
 #include <nlohmann/json.hpp>
 
 #include "common/config_error.hpp"
+#include "common/parallel_for.hpp"
 
 namespace rowfeed::plant::dem {
-
-namespace {
-// Runs job(k) for k in [0, n) on `threads` workers; results land by index, so the outcome
-// does not depend on the thread count.
-void parallel_for(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& job) {
-  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
-  threads = static_cast<unsigned>(std::min<std::size_t>(threads, std::max<std::size_t>(n, 1)));
-  if (threads <= 1) {
-    for (std::size_t k = 0; k < n; ++k) job(k);
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  std::vector<std::exception_ptr> errors(threads);
-  std::vector<std::thread> pool;
-  for (unsigned w = 0; w < threads; ++w)
-    pool.emplace_back([&, w] {
-      try {
-        for (std::size_t k = next++; k < n; k = next++) job(k);
-      } catch (...) {
-        errors[w] = std::current_exception();
-      }
-    });
-  for (auto& t : pool) t.join();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
-}
-}  // namespace
 
 DemPlugModel::DemPlugModel(DemModelOptions options)
     : options_(std::move(options)), cache_(std::make_shared<PackingCache>(options_.cache_dir)) {

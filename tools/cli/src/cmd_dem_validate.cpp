@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/config_error.hpp"
+#include "common/parallel_for.hpp"
 #include "plant/dem/dem_plug_model.hpp"
 #include "rig/cycle_test.hpp"
 #include "tools/reports/atomic_file.hpp"
@@ -61,26 +62,6 @@ MeanSe mean_se(const std::vector<double>& v) {
   for (double a : v) ss += (a - m.mean) * (a - m.mean);
   m.se = std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
   return m;
-}
-
-// Runs job(k) for k in [0, n) on `threads` workers; results land by index.
-void parallel_for(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& job) {
-  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
-  threads = static_cast<unsigned>(std::min<std::size_t>(threads, std::max<std::size_t>(n, 1)));
-  std::atomic<std::size_t> next{0};
-  std::vector<std::exception_ptr> errors(threads);
-  std::vector<std::thread> pool;
-  for (unsigned w = 0; w < threads; ++w)
-    pool.emplace_back([&, w] {
-      try {
-        for (std::size_t k = next++; k < n; k = next++) job(k);
-      } catch (...) {
-        errors[w] = std::current_exception();
-      }
-    });
-  for (auto& t : pool) t.join();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
 }
 
 // CPU seconds of the calling thread: on a machine shared with other jobs, a fairer measure
