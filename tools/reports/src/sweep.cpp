@@ -216,10 +216,12 @@ double PickFigures::get(const std::string& name) const {
   throw std::out_of_range("no pick figure " + name);
 }
 
-double response_value(const Design& d, const RunRecord& r) {
-  if (d.request.response == "success_pct" || !r.pick) return r.result.success_pct;
-  return r.pick->get(d.request.response);
+double response_value(const RunRecord& r, const std::string& response) {
+  if (response == "success_pct" || !r.pick) return r.result.success_pct;
+  return r.pick->get(response);
 }
+
+double response_value(const Design& d, const RunRecord& r) { return response_value(r, d.request.response); }
 
 const std::vector<Parameter>& parameters() {
   static const std::vector<Parameter> table = make_parameters();

@@ -94,8 +94,7 @@ Report make_report(const Design& d, std::vector<RunRecord> runs) {
       std::vector<std::vector<double>> by_point(r.points.size());
       for (const auto& run : r.runs)
         if (!run.result.alarm && run.pick)
-          by_point[static_cast<std::size_t>(run.point)].push_back(resp.name == "success_pct" ? run.result.success_pct
-                                                                                             : run.pick->get(resp.name));
+          by_point[static_cast<std::size_t>(run.point)].push_back(response_value(run, resp.name));
       for (std::size_t p = 0; p < r.points.size(); ++p) r.points[p].figures.push_back(doe::mean_ci95(by_point[p]));
     }
   }

@@ -192,6 +192,8 @@ struct RunRecord {
 };
 /// The run's value of the design's response.
 double response_value(const Design& d, const RunRecord& r);
+/// The run's value of a responses() name (success_pct, or a pick figure).
+double response_value(const RunRecord& r, const std::string& response);
 nlohmann::json to_json(const RunRecord& r);
 RunRecord run_from_json(const nlohmann::json& j);
 
