@@ -49,6 +49,13 @@ class Switch {
       t_s_ = t_s;
       return signal_;
     }
+    // Moved, but not across the point that would change the mechanical state: the full update
+    // would only note the time and the position (a moving axis's switches, every sub-step).
+    if (settled() && !crosses(position_mm)) {
+      t_s_ = t_s;
+      last_position_mm_ = position_mm;
+      return signal_;
+    }
     return update(t_s, position_mm);
   }
   /// Mechanical state (hysteresis applied, before bounce, wiring and faults).
@@ -74,6 +81,12 @@ class Switch {
 
  private:
   bool update(double t_s, double position_mm);
+  /// At position_mm the mechanical state would change (update()'s test; NaN: false).
+  bool crosses(double position_mm) const {
+    if (p_.closes == Params::Closes::at_or_below)
+      return actuated_ ? position_mm > p_.actuation_mm + p_.hysteresis_mm : position_mm <= p_.actuation_mm;
+    return actuated_ ? position_mm < p_.actuation_mm - p_.hysteresis_mm : position_mm >= p_.actuation_mm;
+  }
   void start_bounce(double t_s);
   bool electrical(bool contact) const;
   Params p_;
