@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/rounding.hpp"
+
 namespace rowfeed::hal::sim {
 
 namespace {
@@ -36,7 +38,7 @@ void PulseGenerator::evaluate(Duration t) {
   if (tau >= end_s_) {
     x_ = end_x_;
     v_ = 0.0;
-    count_ = std::llround(x_);
+    count_ = round_half_away(x_);
     finish();
     return;
   }
@@ -46,7 +48,7 @@ void PulseGenerator::evaluate(Duration t) {
   const double dt = tau - s.t0_s;
   x_ = s.x0 + s.v0 * dt + 0.5 * s.a * dt * dt;
   v_ = s.v0 + s.a * dt;
-  count_ = std::llround(x_);
+  count_ = round_half_away(x_);
 }
 
 void PulseGenerator::finish() {
