@@ -101,13 +101,9 @@ std::uint32_t ProcessImage::area_size(hal::Area area) const {
   return static_cast<std::uint32_t>(i < 4 ? bytes_[i].size() : analog_[i - 4].size());
 }
 
-void ProcessImage::check(const hal::Address& a, std::uint32_t bytes) const {
-  const std::uint64_t size = area_size(a.area);
-  const std::uint64_t need = is_analog(a.area) ? 1 : bytes;
-  if (static_cast<std::uint64_t>(a.byte) + need > size || a.bit > 7) {
-    throw rowfeed::ConfigError("address " + a.str() + " is outside the " + area_name(a.area) +
-                           " area (" + std::to_string(size) + " bytes)");
-  }
+void ProcessImage::outside(const hal::Address& a, std::uint64_t size) const {
+  throw rowfeed::ConfigError("address " + a.str() + " is outside the " + area_name(a.area) + " area (" +
+                             std::to_string(size) + " bytes)");
 }
 
 std::uint64_t ProcessImage::read_uint(const hal::Address& a, std::uint32_t bytes) const {
@@ -134,7 +130,16 @@ bool ProcessImage::get_bit(const hal::Address& a) const {
 void ProcessImage::set_bit(const hal::Address& a, bool on) {
   hal::Address b = a;
   b.width = hal::Width::bit;
-  set_typed(b, hal::DataType::BOOL, on ? 1.0 : 0.0);
+  if (is_analog(a.area)) {
+    set_typed(b, hal::DataType::BOOL, on ? 1.0 : 0.0);
+    return;
+  }
+  // set_typed's BOOL case without its conversions: the input image is written every scan.
+  check(b, 1);
+  auto& byte = bytes_[area_index(a.area)][a.byte];
+  const auto mask = static_cast<std::uint8_t>(1u << a.bit);
+  byte = on ? static_cast<std::uint8_t>(byte | mask) : static_cast<std::uint8_t>(byte & ~mask);
+  if (!forced_.empty()) reimpose(a.area, a.byte, 1);
 }
 
 std::uint8_t ProcessImage::get_byte(const hal::Address& a) const {

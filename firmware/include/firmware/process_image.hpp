@@ -141,7 +141,14 @@ class ProcessImage {
   bool is_analog(hal::Area a) const {
     return a == hal::Area::analog_input || a == hal::Area::analog_output;
   }
-  void check(const hal::Address& a, std::uint32_t bytes) const;
+  // Every bit the scan touches passes here: inline, with the throw out of line.
+  void check(const hal::Address& a, std::uint32_t bytes) const {
+    const auto i = static_cast<std::size_t>(a.area);
+    const std::uint64_t size = i < 4 ? bytes_[i].size() : i < 6 ? analog_[i - 4].size() : 0;
+    const std::uint64_t need = is_analog(a.area) ? 1 : bytes;
+    if (static_cast<std::uint64_t>(a.byte) + need > size || a.bit > 7) outside(a, size);
+  }
+  [[noreturn]] void outside(const hal::Address& a, std::uint64_t size) const;
   std::uint64_t read_uint(const hal::Address& a, std::uint32_t bytes) const;
   void write_uint(const hal::Address& a, std::uint32_t bytes, std::uint64_t v);
   void write_raw(const hal::Address& a, hal::DataType type, double v);
