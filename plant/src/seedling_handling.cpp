@@ -160,12 +160,12 @@ void SeedlingHandling::finish_pick(const Machine& m) {
     pc.cell_bottom_mm = lay.cell_bottom_mm;
     pc.cell_depth_mm = lay.cell_depth_mm;
     pc.needle_diameter_mm = m.params().claw.needle_diameter_mm;
-    pc.path = c.path;
+    pc.path = std::move(c.path);  // c.path is cleared below
     pc.insertion_depth_mm = max_depth_mm_;
     pc.clamp_start_depth_mm = clamp_start_depth_mm_;
     // Mean tip speed from the surface to the deepest point.
     double t_deep = 0.0;
-    for (const auto& s : c.path)
+    for (const auto& s : pc.path)
       if (s.tip_depth_mm >= max_depth_mm_ - 1e-9) {
         t_deep = s.t_s;
         break;
@@ -218,12 +218,23 @@ void SeedlingHandling::carry(const Machine& m, double dt_s) {
   const double ml = drop_.plug_mass_g * 1e-3 * l_mm * 1e-3;  // kg m
   std::vector<double>& leaf_force_n = leaf_force_n_;
   leaf_force_n.assign(claws_.size(), 0.0);  // sized once per claw count: no allocation here
+  // Each swing's sin and cos once a sub-step: the leaves use the sin, the swing both.
+  std::vector<double>& sin_y = swing_y_sin_;
+  sin_y.resize(claws_.size());
+  std::vector<double>& cos_y = swing_y_cos_;
+  cos_y.resize(claws_.size());
+  for (std::size_t i = 0; i < claws_.size(); ++i)
+    if (claws_[i].carrying) {
+      const detail::SinCos sy = detail::sin_cos(claws_[i].theta_y);
+      sin_y[i] = sy.sin;
+      cos_y[i] = sy.cos;
+    }
   for (std::size_t i = 0; i + 1 < claws_.size(); ++i) {
     Claw& a = claws_[i];
     Claw& b = claws_[i + 1];
     if (!a.leaves_linked_right) continue;
-    const double ya = st.claw_lateral_mm[i] + l_mm * std::sin(a.theta_y);
-    const double yb = st.claw_lateral_mm[i + 1] + l_mm * std::sin(b.theta_y);
+    const double ya = st.claw_lateral_mm[i] + l_mm * sin_y[i];
+    const double yb = st.claw_lateral_mm[i + 1] + l_mm * sin_y[i + 1];
     const double sep = yb - ya;
     if (sep > a.half_span_mm + b.half_span_mm) {
       a.leaves_linked_right = false;  // pulled apart: the leaves let go
@@ -243,10 +254,10 @@ void SeedlingHandling::carry(const Machine& m, double dt_s) {
     c.lateral_speed_prev_mm_s = vy;
     const double w2 = c.omega0 * c.omega0, zw = 2.0 * drop_.damping_ratio * c.omega0;
     // Semi-implicit Euler: stable for w0 dt << 1 (w0 ~ 50 rad/s, dt = 1e-4 s).
-    const detail::SinCos sx = detail::sin_cos(c.theta_x), sy = detail::sin_cos(c.theta_y);
+    const detail::SinCos sx = detail::sin_cos(c.theta_x);
     c.omega_x += dt_s * (-w2 * sx.sin - zw * c.omega_x - ax / l_mm * sx.cos);
     c.theta_x += dt_s * c.omega_x;
-    c.omega_y += dt_s * (-w2 * sy.sin - zw * c.omega_y - ay / l_mm * sy.cos + leaf_force_n[i] / ml);
+    c.omega_y += dt_s * (-w2 * sin_y[i] - zw * c.omega_y - ay / l_mm * cos_y[i] + leaf_force_n[i] / ml);
     c.theta_y += dt_s * c.omega_y;
   }
 }

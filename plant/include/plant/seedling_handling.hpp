@@ -130,6 +130,7 @@ class SeedlingHandling {
   int drawn_ = 0;  // seedlings present in the trays when they were filled
   int sample_skip_ = 0;
   std::vector<double> leaf_force_n_;  // carry()'s per-claw leaf forces, kept to spare an allocation a sub-step
+  std::vector<double> swing_y_sin_, swing_y_cos_;  // carry()'s sin and cos of theta_y per claw
 };
 
 }  // namespace rowfeed::plant
