@@ -22,12 +22,15 @@ inline double nearest_whole(double x) {
 }
 
 /// sin and cos of x_rad, |x_rad| <= ~1e5 (a two-part pi/2 reduction).
-inline SinCos sin_cos(double x_rad) {
+[[gnu::always_inline]] inline SinCos sin_cos(double x_rad) {
   constexpr double two_over_pi = 6.36619772367581382433e-01;
   constexpr double pio2_hi = 1.57079632673412561417e+00;
   constexpr double pio2_lo = 6.07710050650619224932e-11;
-  const double k = nearest_whole(x_rad * two_over_pi);
-  const double r = (x_rad - k * pio2_hi) - k * pio2_lo;
+  // Inside (-pi/4, pi/4) the quadrant is 0 and r is x itself: the same bits without the step
+  // (the stepper's load angle and the swing's angles are there nearly always).
+  const bool small = std::fabs(x_rad) < 0.78539816339744828;  // below pi/4, so k = 0
+  const double k = small ? 0.0 : nearest_whole(x_rad * two_over_pi);
+  const double r = small ? x_rad : (x_rad - k * pio2_hi) - k * pio2_lo;
   const double z = r * r;
   const double s = r + r * z *
                            (-1.66666666666666324348e-01 +
@@ -42,6 +45,7 @@ inline SinCos sin_cos(double x_rad) {
                              z * (2.48015872894767294178e-05 +
                                   z * (-2.75573143513906633035e-07 +
                                        z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+  if (small) return {s, c};
   switch (static_cast<long long>(k) & 3) {
     case 0: return {s, c};
     case 1: return {c, -s};
