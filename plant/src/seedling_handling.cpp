@@ -14,6 +14,11 @@ namespace {
 constexpr double kG_mm_s2 = 9810.0;
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kSampleEvery = 5;  // record the needle path every 5 sub-steps (0.5 ms)
+// The carried plugs swing at 5 Hz and their leaves at ~2 Hz (semi-implicit Euler, w dt ~ 0.03):
+// stepped every 1 ms of machine sub-steps, with the arm's and claws' accelerations averaged
+// over it. What is averaged away (the rotors' 300 Hz ringing) moves a 5 Hz pendulum by
+// (5/300)^2 of its amplitude. The step before a release is taken at the release.
+constexpr double kSwingStep_s = 1e-3;
 }  // namespace
 
 const char* to_string(Fate f) {
@@ -108,12 +113,20 @@ void SeedlingHandling::observe(Machine& m, double dt_s) {
       }
       if (tip_z >= 0.0) finish_pick(m);
       break;
-    case Phase::carrying:
-      carry(m, dt_s);
-      if (st.rod.rod_mm < grip_rod_mm_ * (1.0 - drop_.release_fraction)) release(m);
-      break;
+    case Phase::carrying: {
+      swing_due_s_ += dt_s;
+      const bool releasing = st.rod.rod_mm < grip_rod_mm_ * (1.0 - drop_.release_fraction);
+      if (swing_due_s_ >= kSwingStep_s * (1.0 - 1e-9) || releasing) {
+        carry(m, swing_due_s_);
+        swing_due_s_ = 0.0;
+        arm_speed_prev_mm_s_ = st.horizontal.speed_mm_s;
+      }
+      if (releasing) release(m);
+      return;
+    }
   }
   arm_speed_prev_mm_s_ = st.horizontal.speed_mm_s;
+  swing_due_s_ = 0.0;
 }
 
 void SeedlingHandling::start_pick(const Machine& m) {
@@ -253,7 +266,7 @@ void SeedlingHandling::carry(const Machine& m, double dt_s) {
     c.lateral_prev_mm = y;
     c.lateral_speed_prev_mm_s = vy;
     const double w2 = c.omega0 * c.omega0, zw = 2.0 * drop_.damping_ratio * c.omega0;
-    // Semi-implicit Euler: stable for w0 dt << 1 (w0 ~ 50 rad/s, dt = 1e-4 s).
+    // Semi-implicit Euler: stable and accurate for w0 dt << 1 (w0 ~ 33 rad/s, dt = kSwingStep_s).
     const detail::SinCos sx = detail::sin_cos(c.theta_x);
     c.omega_x += dt_s * (-w2 * sx.sin - zw * c.omega_x - ax / l_mm * sx.cos);
     c.theta_x += dt_s * c.omega_x;

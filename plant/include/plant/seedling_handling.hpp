@@ -125,7 +125,8 @@ class SeedlingHandling {
   double t_s_ = 0.0, pick_t0_s_ = 0.0, max_depth_mm_ = 0.0, grip_rod_mm_ = 0.0;
   double clamp_start_depth_mm_ = 0.0, entry_t_s_ = 0.0;
   bool rod_started_ = false;
-  double arm_speed_prev_mm_s_ = 0.0;
+  double arm_speed_prev_mm_s_ = 0.0;  // the arm's speed at the last swing step
+  double swing_due_s_ = 0.0;          // time since the last swing step
   int rows_decided_ = 0;
   int drawn_ = 0;  // seedlings present in the trays when they were filled
   int sample_skip_ = 0;
