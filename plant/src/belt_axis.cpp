@@ -105,7 +105,11 @@ const DriveAxisState& DriveAxis::step(double dt_s, const DriveAxisInputs& in) {
     const double mass = b.carriage_mass_kg;
     const double drive = force_n + in.external_force_n + mass * kG * b.gravity_fraction;
     const double resist = b.coulomb_friction_n + b.load_force_n;
-    if (v_m_s_ == 0.0 && std::abs(drive) <= resist) {
+    // Pressed against an end stop by more than friction holds: the step would move it into
+    // the stop and put it back (same bits); it is held, and so may come to rest.
+    const bool pinned = v_m_s_ == 0.0 && ((x_m_ <= b.min_mm * 1e-3 && drive <= resist) ||
+                                          (x_m_ >= b.max_mm * 1e-3 && drive >= -resist));
+    if (v_m_s_ == 0.0 && (std::abs(drive) <= resist || pinned)) {
       stuck = true;
     } else {
       const double dir = v_m_s_ != 0.0 ? (v_m_s_ > 0.0 ? 1.0 : -1.0) : (drive > 0.0 ? 1.0 : -1.0);
