@@ -82,7 +82,7 @@ struct SimBackend::Axis final : AxisCommandQueue {
   /// and the pulse edges' timing within the sub-step (plant::mean_count_offset).
   void advance(Duration t, plant::MachineCommands& cmd) {
     if (gen.idle()) {  // nothing issued: the count holds
-      cmd.*steps = gen.advance_to(t);
+      cmd.*steps = gen.hold(t);
       cmd.*offset = 0.0;
       return;
     }

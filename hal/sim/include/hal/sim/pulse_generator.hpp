@@ -63,6 +63,11 @@ class PulseGenerator {
   bool seeking() const { return phase_ == Phase::seek; }
   /// No profile running: the count stays where it is until the next command.
   bool idle() const { return phase_ == Phase::idle; }
+  /// advance_to(t) of an idle generator, inline (the count holds; only the time moves).
+  std::int64_t hold(Duration t) {
+    if (t > t_) t_ = t;
+    return count_;
+  }
   /// When the present profile reaches standstill (Duration::max() for a jog; the last
   /// evaluated time when idle).
   Duration motion_end() const;
