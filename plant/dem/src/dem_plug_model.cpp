@@ -6,6 +6,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -211,7 +212,7 @@ SurrogateFitSpec hu2022_fit_spec() {
 }
 
 SurrogateFit fit_surrogate(const DemModelOptions& options, int variants, int checks,
-                           const SurrogateFitSpec& spec) {
+                           const SurrogateFitSpec& spec, const FitProgress& progress) {
   SurrogateFit fit;
   auto& t = fit.table;
   t.axes = spec.axes;
@@ -248,6 +249,8 @@ SurrogateFit fit_surrogate(const DemModelOptions& options, int variants, int che
     if (!paths.count(key)) paths.emplace(key, spec.conditions(key[0], key[1], key[2]));
   }
   std::vector<PickResult> res(jobs.size());
+  std::mutex progress_mu;
+  std::size_t done = 0;
   parallel_for(jobs.size(), options.threads, [&](std::size_t k) {
     const auto& j = jobs[k];
     const plant::PickConditions& c = paths.at({j.at[0], j.at[1], j.at[2]});
@@ -256,6 +259,9 @@ SurrogateFit fit_surrogate(const DemModelOptions& options, int variants, int che
     s.root_binding = j.at[4];
     s.seed = static_cast<std::uint64_t>(j.variant) * 7919u + 1u;
     res[k] = model.pick_detailed(c, s);
+    if (!progress) return;
+    std::lock_guard<std::mutex> lock(progress_mu);
+    progress(++done, jobs.size());
   });
   fit.dem_runs = static_cast<int>(jobs.size());
   t.values.assign(nodes, {});

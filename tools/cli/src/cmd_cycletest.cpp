@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "progress_bar.hpp"
 #include "tools/reports/atomic_file.hpp"
 #include "tools/cli/app.hpp"
 #include "tools/cli/commands.hpp"
@@ -70,42 +71,22 @@ nlohmann::json to_json(const rig::RateResult& r) {
   return j;
 }
 
-// The time left, from the rows done so far at their mean pace ("--" before the first).
-std::string time_left(double elapsed_s, int done, int total) {
-  if (done <= 0) return "--";
-  const double left = elapsed_s / done * (total - done);
-  char b[32];
-  const int t = static_cast<int>(std::lround(std::max(left, 0.0)));
-  if (t >= 60) std::snprintf(b, sizeof b, "%dm%02ds", t / 60, t % 60);
-  else std::snprintf(b, sizeof b, "%ds", t);
-  return b;
-}
-
 rig::Progress progress_bar(bool enabled, double rate) {
-  if (!enabled || !isatty(STDERR_FILENO)) return {};
-  const auto t0 = std::chrono::steady_clock::now();
-  return [rate, t0](int done, int total) {
-    const int width = 30;
-    const int filled = total ? width * done / total : width;
-    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::fprintf(stderr, "\r%4.0f/min [%.*s%*s] %d/%d rows, %s left   ", rate, filled,
-                 "##############################", width - filled, "", done, total,
-                 time_left(el, done, total).c_str());
-    if (done >= total) std::fprintf(stderr, "\r%*s\r", 70, "");
-    std::fflush(stderr);
-  };
+  char prefix[32];
+  std::snprintf(prefix, sizeof prefix, "%4.0f/min ", rate);
+  auto bar = std::make_shared<ProgressBar>(enabled, "rows", prefix);
+  if (!bar->on()) return {};
+  return [bar](int done, int total) { bar->show(static_cast<std::size_t>(done), static_cast<std::size_t>(total)); };
 }
 
 // One bar over every run of a --seeds study, on a terminal only.
 StudyProgress study_progress(bool enabled) {
-  if (!enabled || !isatty(STDERR_FILENO)) return {};
-  return [](int done, int total, double rate, std::uint64_t seed) {
-    const int width = 30;
-    const int filled = total ? width * done / total : width;
-    std::fprintf(stderr, "\r[%.*s%*s] %d/%d runs (%g/min, seed %llu)   ", filled, "##############################",
-                 width - filled, "", done, total, rate, static_cast<unsigned long long>(seed));
-    if (done >= total) std::fprintf(stderr, "\r%*s\r", 75, "");
-    std::fflush(stderr);
+  auto bar = std::make_shared<ProgressBar>(enabled, "runs");
+  if (!bar->on()) return {};
+  return [bar](int done, int total, double rate, std::uint64_t seed) {
+    char note[64];
+    std::snprintf(note, sizeof note, " (%g/min, seed %llu)", rate, static_cast<unsigned long long>(seed));
+    bar->show(static_cast<std::size_t>(done), static_cast<std::size_t>(total), note);
   };
 }
 

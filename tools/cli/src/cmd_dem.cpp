@@ -3,6 +3,7 @@
 #include "cmd_dem.hpp"
 
 #include "cmd_dem_validate.hpp"
+#include "progress_bar.hpp"
 
 #include <time.h>
 
@@ -126,7 +127,9 @@ void run_fit(const DemOptions& o) {
   if (o.variants < 1 || o.variants > 16)
     throw ConfigError("dem: --variants: expected 1..16, got " + std::to_string(o.variants));
   const dem::SurrogateFitSpec spec = o.machine_paths ? rig::machine_fit_spec(config_folder(o.common), o.rate_per_min) : dem::hu2022_fit_spec();
-  const dem::SurrogateFit fit = dem::fit_surrogate(mo, o.variants, 12, spec);
+  const ProgressBar bar(o.progress, "DEM runs");
+  const dem::SurrogateFit fit =
+      dem::fit_surrogate(mo, o.variants, 12, spec, [&bar](std::size_t done, std::size_t total) { bar.show(done, total); });
   nlohmann::json j = fit.to_json();
   j["tray"] = 72;
   j["target_particles"] = mo.params.target_particles;
@@ -448,7 +451,7 @@ void register_dem_commands(CLI::App& app) {
   cmd->add_flag("--validate", o->validate,
                 "run the validation set through the reference and the fast engine, compare (exit 1 if they disagree)");
   cmd->add_flag("--small", o->small, "--validate: the small set (8 picks, the test's)");
-  cmd->add_flag("!--no-progress", o->progress, "--validate: no progress bar");
+  cmd->add_flag("!--no-progress", o->progress, "--validate, --fit-surrogate: no progress bar");
   cmd->add_option("--engine", o->engine, "force kernels: reference (double, sessions 1-5) or fast (float kernels)")
       ->check(CLI::IsMember({"reference", "fast"}));
   add_common_options(*cmd, o->common);

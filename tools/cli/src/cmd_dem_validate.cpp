@@ -2,9 +2,9 @@
 // (double precision, sessions 1-5) and the fast one, each output's mean +- standard error for
 // both and their difference, judged against the reference's own seed-to-seed standard error.
 #include "cmd_dem_validate.hpp"
+#include "progress_bar.hpp"
 
 #include <time.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -72,13 +72,6 @@ double thread_cpu_s() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-std::string clock_text(double s) {
-  char b[32];
-  const int t = static_cast<int>(std::lround(std::max(s, 0.0)));
-  if (t >= 60) std::snprintf(b, sizeof b, "%dm%02ds", t / 60, t % 60);
-  else std::snprintf(b, sizeof b, "%ds", t);
-  return b;
-}
 
 // HU et al. 2022's five conditions (depth, clamp start) on its path, seeds 1..n: the packing
 // and the bond draw of `rowfeed dem --seed S` (the Validation table of docs/dem.md).
@@ -152,10 +145,9 @@ void run_dem_validate(const ValidateOptions& o) {
   const std::size_t jobs = 2 * cases.size();
   std::vector<dem::PickResult> results(jobs);
   std::vector<double> wall(jobs, 0.0), cpu(jobs, 0.0);
-  const bool bar = o.progress && isatty(STDERR_FILENO);
+  const ProgressBar bar(o.progress, "picks");
   std::mutex mu;
   std::size_t done = 0;
-  const auto t0 = Clock::now();
   // Reference and fast of one case run next to each other, so both see the machine's same minutes.
   parallel_for(jobs, o.threads, [&](std::size_t k) {
     dem::PlugSetup s = cases[k / 2].setup;
@@ -165,18 +157,8 @@ void run_dem_validate(const ValidateOptions& o) {
     results[k] = dem::run_pick(s, cases[k / 2].conditions);
     cpu[k] = thread_cpu_s() - cp;
     wall[k] = std::chrono::duration<double>(Clock::now() - tp).count();
-    if (!bar) return;
     std::lock_guard<std::mutex> lock(mu);
-    ++done;
-    const double el = std::chrono::duration<double>(Clock::now() - t0).count();
-    const double left = el / static_cast<double>(done) * static_cast<double>(jobs - done);
-    const int width = 30;
-    const int filled = static_cast<int>(width * done / jobs);
-    std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu picks, %s elapsed, %s left   ", filled,
-                 "##############################", width - filled, "", done, jobs, clock_text(el).c_str(),
-                 clock_text(left).c_str());
-    if (done >= jobs) std::fprintf(stderr, "\r%*s\r", 78, "");
-    std::fflush(stderr);
+    bar.show(++done, jobs);
   });
   const double total_s = std::chrono::duration<double>(Clock::now() - t_setup).count();
 

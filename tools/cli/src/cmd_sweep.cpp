@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "progress_bar.hpp"
 #include "rig/cycle_test.hpp"
 #include "tools/cli/app.hpp"
 #include "tools/cli/commands.hpp"
@@ -44,22 +45,9 @@ void add_outputs(CLI::App& cmd, Outputs& o) {
 
 // One bar over the runs with the time left, on a terminal only.
 sweep::Progress progress_bar(bool enabled) {
-  if (!enabled || !isatty(STDERR_FILENO)) return {};
-  const auto start = std::chrono::steady_clock::now();
-  return [start](int done, int total) {
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const int width = 30, filled = total ? width * done / total : width;
-    char left[32] = "?";
-    if (done > 0) {
-      const int s = static_cast<int>(elapsed / done * (total - done) + 0.5);
-      std::snprintf(left, sizeof left, "%d:%02d", s / 60, s % 60);
-    }
-    const int e = static_cast<int>(elapsed + 0.5);
-    std::fprintf(stderr, "\r[%.*s%*s] %d/%d runs, %d:%02d elapsed, %s left   ", filled,
-                 "##############################", width - filled, "", done, total, e / 60, e % 60, left);
-    if (done >= total) std::fprintf(stderr, "\r%*s\r", 78, "");
-    std::fflush(stderr);
-  };
+  auto bar = std::make_shared<ProgressBar>(enabled, "runs");
+  if (!bar->on()) return {};
+  return [bar](int done, int total) { bar->show(static_cast<std::size_t>(done), static_cast<std::size_t>(total)); };
 }
 
 // Prints the report, writes what was asked, and exits 3 when a run stopped on an alarm.

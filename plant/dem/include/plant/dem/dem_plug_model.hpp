@@ -105,9 +105,12 @@ struct SurrogateFitSpec {
 /// x speed {200, 280} x moisture {30, 45, 60} x root binding {0.5, 1, 1.5}.
 SurrogateFitSpec hu2022_fit_spec();
 
+/// Called after each DEM run of a fit with the runs done and the runs in all, one call at a time.
+using FitProgress = std::function<void(std::size_t done, std::size_t total)>;
+
 /// Run the DEM at every node of the spec's grid (`variants` packings each) and at `checks`
 /// off-grid points; parallel over `threads`, deterministic.
 SurrogateFit fit_surrogate(const DemModelOptions& options, int variants = 1, int checks = 12,
-                           const SurrogateFitSpec& spec = hu2022_fit_spec());
+                           const SurrogateFitSpec& spec = hu2022_fit_spec(), const FitProgress& progress = {});
 
 }  // namespace rowfeed::plant::dem
