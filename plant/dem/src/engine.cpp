@@ -74,6 +74,7 @@ struct PairBatch {
   double wsx[kLanes], wsy[kLanes], wsz[kLanes], wrx[kLanes], wry[kLanes], wrz[kLanes];
   double shx[kLanes], shy[kLanes], shz[kLanes];  // in and out
   double reff[kLanes], damp[kLanes], ieff[kLanes];
+  double dmax[kLanes];  // hysteretic law: largest overlap so far (m), in and out
   // Out: force on i (N), torques on i and j (N m), normal force (N), overlap (m).
   double fx[kLanes], fy[kLanes], fz[kLanes];
   double tix[kLanes], tiy[kLanes], tiz[kLanes], tjx[kLanes], tjy[kLanes], tjz[kLanes];
@@ -84,12 +85,27 @@ struct PairBatch {
 struct PairLawConsts {
   double coh = 0.0, es = 0.0, gs = 0.0, damp_t_over_n = 0.0, friction = 0.0, rolling = 0.0,
          dt = 0.0;
+  // Hysteretic law: k1 = k1_pre R*, k2 = k2_ratio k1, delta_p = plastic delta_max with
+  // plastic = 1 - 1/k2_ratio; the dashpot 2 zeta sqrt(m* k2) = zeta_damp * damp sqrt(k2),
+  // damp being the per-pair Hertz prefactor -2 sqrt(5/6) beta sqrt(2 E* m*).
+  double k1_pre = 0.0, k2_ratio = 1.0, plastic = 0.0, zeta_damp = 0.0;
 };
 
-// Hertz-Mindlin + SJKR + CDT of lanes [0, count), branch-free so the loop vectorises; a
-// lane's result is bit for bit what a pair-by-pair scalar loop gives.
-__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(PairBatch& b, int count,
-                                                                               const PairLawConsts& c) {
+// The hysteretic (Walton-Braun) normal spring at overlap ov with delta_max dmax (already
+// raised to ov when exceeded): loading k1 ov, unloading and reloading k2 (ov - delta_p), never
+// pulling. Returns the spring force; branch-free.
+inline double hysteretic_spring(double ov, double dmax, double k1, double k2, double plastic) {
+  const double load = k1 * ov;
+  const double unload = k2 * (ov - plastic * dmax);
+  return std::max(std::min(load, unload), 0.0);
+}
+
+// Hertz-Mindlin (or, Hys, the hysteretic normal spring) + SJKR + CDT of lanes [0, count),
+// branch-free so the loop vectorises; a lane's result is bit for bit what a pair-by-pair
+// scalar loop gives.
+template <bool Hys>
+inline __attribute__((always_inline)) void pair_kernel_body(PairBatch& b, int count,
+                                                           const PairLawConsts& c) {
   const double kn_pre = 4.0 / 3.0 * c.es;
   for (int l = 0; l < count; ++l) {
     const double ri = b.ri[l], rj = b.rj[l], d2 = b.d2[l];
@@ -106,7 +122,17 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(Pa
     const double sq = std::sqrt(reff * ov);
     const double kn = kn_pre * sq;
     const double gn = b.damp[l] * std::sqrt(sq);  // -2 sqrt(5/6) beta sqrt(2 E* sq m*)
-    const double fn_el = kn * ov - gn * vn;
+    double fn_el;
+    if constexpr (Hys) {
+      const double k1 = c.k1_pre * reff, k2 = c.k2_ratio * k1;
+      const double dmax = std::max(b.dmax[l], ov);
+      b.dmax[l] = dmax;
+      const double spring = hysteretic_spring(ov, dmax, k1, k2, c.plastic);
+      const double dash = c.zeta_damp * b.damp[l] * std::sqrt(k2) * vn;
+      fn_el = spring > 0.0 ? spring - dash : 0.0;
+    } else {
+      fn_el = kn * ov - gn * vn;
+    }
     // SJKR: k times the area of the lens circle of two overlapping spheres.
     const double area =
         -kPi / 4.0 * ((d - ri - rj) * (d + ri - rj) * (d - ri + rj) * (d + rs)) / d2;
@@ -145,6 +171,15 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(Pa
     b.tjy[l] = roll ? rjy : tjy;
     b.tjz[l] = roll ? rjz : tjz;
   }
+}
+
+__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel(PairBatch& b, int count,
+                                                                               const PairLawConsts& c) {
+  pair_kernel_body<false>(b, count, c);
+}
+__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel_hys(
+    PairBatch& b, int count, const PairLawConsts& c) {
+  pair_kernel_body<true>(b, count, c);
 }
 
 // A block of consecutive bonds' changing inputs for bond_kernel(), and its results.
@@ -226,15 +261,17 @@ struct WallBatch {
   double r[kLanes], m[kLanes], inv_i[kLanes], shx[kLanes], shy[kLanes], shz[kLanes];
   double es[kLanes], gs[kLanes], beta[kLanes], friction[kLanes], rolling[kLanes], coh[kLanes],
       pull_off[kLanes];
+  // Hysteretic law only: k1 / R* (N/m^2), k2 / k1, 2 zeta, largest overlap (m, in and out).
+  double k1_pre[kLanes], k2_ratio[kLanes], zeta2[kLanes], dmax[kLanes];
   // Out: force (N) and torque (N m) on the particle.
   double fx[kLanes], fy[kLanes], fz[kLanes], tx[kLanes], ty[kLanes], tz[kLanes];
 };
 
-// Hertz-Mindlin with restitution damping, SJKR and constant pull-off adhesion, CDT rolling
-// resistance of each wall contact; branch-free like pair_kernel().
-__attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel(WallBatch& b,
-                                                                               int count,
-                                                                               double dt) {
+// Hertz-Mindlin with restitution damping (or, Hys, the hysteretic normal spring), SJKR and
+// constant pull-off adhesion, CDT rolling resistance of each wall contact; branch-free like
+// pair_kernel().
+template <bool Hys>
+inline __attribute__((always_inline)) void wall_kernel_body(WallBatch& b, int count, double dt) {
   for (int l = 0; l < count; ++l) {
     const double nx = b.nx[l], ny = b.ny[l], nz = b.nz[l], ov = b.ov[l], reff = b.reff[l];
     const double wx = b.wx[l], wy = b.wy[l], wz = b.wz[l], r = b.r[l];
@@ -247,7 +284,17 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel(Wa
     const double sq = std::sqrt(reff * ov);
     const double kn = 4.0 / 3.0 * es * sq;
     const double gn = -kDampPre * b.beta[l] * std::sqrt(2.0 * es * sq * b.m[l]);
-    const double fn = kn * ov - gn * vn - (b.coh[l] * b.area[l] + b.pull_off[l]);
+    double fn;
+    if constexpr (Hys) {
+      const double k1 = b.k1_pre[l] * reff, k2 = b.k2_ratio[l] * k1;
+      const double dmax = std::max(b.dmax[l], ov);
+      b.dmax[l] = dmax;
+      const double spring = hysteretic_spring(ov, dmax, k1, k2, 1.0 - 1.0 / b.k2_ratio[l]);
+      const double dash = b.zeta2[l] * std::sqrt(b.m[l] * k2) * vn;
+      fn = (spring > 0.0 ? spring - dash : 0.0) - (b.coh[l] * b.area[l] + b.pull_off[l]);
+    } else {
+      fn = kn * ov - gn * vn - (b.coh[l] * b.area[l] + b.pull_off[l]);
+    }
     const double kt = 8.0 * gs * sq;
     const double gt = std::sqrt(4.0 * gs / es) * gn;
     Vec3 sh = advance_spring({b.shx[l], b.shy[l], b.shz[l]}, {nx, ny, nz}, {vtx, vty, vtz}, dt);
@@ -276,6 +323,17 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel(Wa
   }
 }
 
+__attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel(WallBatch& b,
+                                                                               int count,
+                                                                               double dt) {
+  wall_kernel_body<false>(b, count, dt);
+}
+__attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel_hys(WallBatch& b,
+                                                                                   int count,
+                                                                                   double dt) {
+  wall_kernel_body<true>(b, count, dt);
+}
+
 // ---- fast engine (EngineKind::fast): the same laws in single precision ----------------
 // Positions, velocities, springs' storage and the force sums stay double; what a lane needs
 // is formed in double in the gather (separations, and the two differences that cancel:
@@ -292,14 +350,18 @@ struct PairBatchF {
   float wsx[kLanes], wsy[kLanes], wsz[kLanes], wrx[kLanes], wry[kLanes], wrz[kLanes];
   float shx[kLanes], shy[kLanes], shz[kLanes];
   float reff[kLanes], damp[kLanes], ieff[kLanes];
+  float dmax[kLanes];  // hysteretic law: largest overlap so far (m), in and out
   float fx[kLanes], fy[kLanes], fz[kLanes];
   float tix[kLanes], tiy[kLanes], tiz[kLanes], tjx[kLanes], tjy[kLanes], tjz[kLanes];
   float fn[kLanes], ov[kLanes];
 };
 
 // pair_kernel() in float; the overlap as gap2 / (ri + rj + d) (no cancellation).
-__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel_f(PairBatchF& b, int count,
-                                                                                 const PairLawConsts& cd) {
+template <bool Hys>
+inline __attribute__((always_inline)) void pair_kernel_f_body(PairBatchF& b, int count,
+                                                             const PairLawConsts& cd) {
+  const float k1_pre = static_cast<float>(cd.k1_pre), k2_ratio = static_cast<float>(cd.k2_ratio),
+              plastic = static_cast<float>(cd.plastic), zeta_damp = static_cast<float>(cd.zeta_damp);
   const float coh = static_cast<float>(cd.coh), gs = static_cast<float>(cd.gs),
               dto = static_cast<float>(cd.damp_t_over_n), mu = static_cast<float>(cd.friction),
               mur = static_cast<float>(cd.rolling), dt = static_cast<float>(cd.dt);
@@ -322,7 +384,17 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel_f(
     const float sq = std::sqrt(reff * ov);
     const float kn = kn_pre * sq;
     const float gn = b.damp[l] * std::sqrt(sq);
-    const float fn_el = kn * ov - gn * vn;
+    float fn_el;
+    if constexpr (Hys) {
+      const float k1 = k1_pre * reff, k2 = k2_ratio * k1;
+      const float dmax = std::max(b.dmax[l], ov);
+      b.dmax[l] = dmax;
+      const float spring = std::max(std::min(k1 * ov, k2 * (ov - plastic * dmax)), 0.0f);
+      const float dash = zeta_damp * b.damp[l] * std::sqrt(k2) * vn;
+      fn_el = spring > 0.0f ? spring - dash : 0.0f;
+    } else {
+      fn_el = kn * ov - gn * vn;
+    }
     // The lens circle's area, -(d - rs) written as ov.
     const float area = kPiQ * (ov * (d + ri - rj) * (d - ri + rj) * (d + rs)) / d2;
     const float fn = fn_el - coh * area;
@@ -376,6 +448,15 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel_f(
     b.tjy[l] = roll ? tjy + tw * wry : tjy;
     b.tjz[l] = roll ? tjz + tw * wrz : tjz;
   }
+}
+
+__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel_f(PairBatchF& b, int count,
+                                                                                 const PairLawConsts& cd) {
+  pair_kernel_f_body<false>(b, count, cd);
+}
+__attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel_f_hys(
+    PairBatchF& b, int count, const PairLawConsts& cd) {
+  pair_kernel_f_body<true>(b, count, cd);
 }
 
 struct BondBatchF {
@@ -446,7 +527,8 @@ const char* force_kernel_isa() {
   return "sse2";
 }
 
-PairLaw PairLaw::make(const Material& a, const Material& b, const PairCoefficients& c) {
+PairLaw PairLaw::make(const Material& a, const Material& b, const PairCoefficients& c,
+                      const HystereticLaw& h) {
   PairLaw l;
   const double ea = a.youngs_pa(), eb = b.youngs_pa();
   l.e_star_pa = 1.0 / ((1 - a.poisson * a.poisson) / ea + (1 - b.poisson * b.poisson) / eb);
@@ -458,15 +540,43 @@ PairLaw PairLaw::make(const Material& a, const Material& b, const PairCoefficien
   l.rolling_friction = c.rolling_friction;
   l.cohesion_j_m3 = c.cohesion_j_m3;
   l.pull_off_n = c.pull_off_n;
+  l.k1_pre = h.k1_factor * l.e_star_pa;
+  l.k2_ratio = h.k2_over_k1 > 0 ? h.k2_over_k1 : 1.0 / (c.restitution * c.restitution);
+  l.zeta = h.damping_ratio;
   return l;
+}
+
+double time_step_s(const DemParams& p, double r_min_m) {
+  if (p.dt_s > 0) return p.dt_s;
+  double dt = p.dt_fraction_of_rayleigh * rayleigh_time_s(r_min_m, p.particle) * std::sqrt(p.inertia_scale);
+  if (p.contact_law == ContactLaw::hysteretic) {
+    const double m = p.inertia_scale * p.particle.density_kg_m3 * 4.0 / 3.0 * kPi * r_min_m * r_min_m * r_min_m;
+    // (law, m*, R*): against a particle of its size, the cell, a needle (R* < r_min).
+    const std::pair<PairLaw, double> laws[] = {
+        {PairLaw::make(p.particle, p.particle, p.particle_particle, p.hysteretic), 0.5},
+        {PairLaw::make(p.particle, p.cell, p.particle_cell, p.hysteretic), 1.0},
+        {PairLaw::make(p.particle, p.needle, p.particle_needle, p.hysteretic), 1.0}};
+    for (const auto& [law, f] : laws) {
+      const double k2 = law.k2_ratio * law.k1_pre * f * r_min_m;
+      dt = std::min(dt, p.hysteretic.dt_fraction_of_contact * kPi * std::sqrt(f * m / k2));
+    }
+  }
+  return dt;
 }
 
 Engine::Engine(const DemParams& params, double dt_s)
     : params_(params),
-      pp_(PairLaw::make(params.particle, params.particle, params.particle_particle)),
-      pn_(PairLaw::make(params.particle, params.needle, params.particle_needle)),
-      pc_(PairLaw::make(params.particle, params.cell, params.particle_cell)),
-      dt_(dt_s) {}
+      pp_(PairLaw::make(params.particle, params.particle, params.particle_particle, params.hysteretic)),
+      pn_(PairLaw::make(params.particle, params.needle, params.particle_needle, params.hysteretic)),
+      pc_(PairLaw::make(params.particle, params.cell, params.particle_cell, params.hysteretic)),
+      dt_(dt_s),
+      hys_(params.contact_law == ContactLaw::hysteretic) {}
+
+void Engine::reset_wall_history() {
+  const std::size_t slots = r.size() * (planes_.size() + capsules_.size());
+  wall_shear_.assign(3 * slots, 0.0);
+  wall_dmax_.assign(hys_ ? slots : 0, 0.0);
+}
 
 void Engine::set_particles(const std::vector<double>& px, const std::vector<double>& py,
                            const std::vector<double>& pz, const std::vector<double>& pr) {
@@ -496,14 +606,12 @@ void Engine::set_particles(const std::vector<double>& px, const std::vector<doub
   }
   if (n == 0) r_min = 1e-3;
   skin_ = params_.skin_mm > 0 ? params_.skin_mm * 1e-3 : 0.4 * r_min;
-  if (dt_ <= 0.0)
-    dt_ = params_.dt_s > 0 ? params_.dt_s
-                           : params_.dt_fraction_of_rayleigh * rayleigh_time_s(r_min, params_.particle) *
-                                 std::sqrt(params_.inertia_scale);
-  wall_shear_.assign(3 * n * (planes_.size() + capsules_.size()), 0.0);
+  if (dt_ <= 0.0) dt_ = time_step_s(params_, r_min);
+  reset_wall_history();
   nb_off_.assign(n + 1, 0);
   nb_j_.clear();
   shear_.clear();
+  dmax_.clear();
   primed_ = false;
   b_i_.clear(); b_j_.clear(); b_zone_.clear(); b_kn_.clear(); b_ks_.clear(); b_gn_.clear();
   b_gs_.clear(); b_area_.clear(); b_len0_.clear(); b_sig_.clear(); b_tau_.clear();
@@ -545,10 +653,11 @@ void Engine::keep_particles(const std::vector<char>& keep) {
     v->resize(nb);
   b_us_.resize(3 * nb);
   b_alive_.resize(nb);
-  wall_shear_.assign(3 * k * (planes_.size() + capsules_.size()), 0.0);
+  reset_wall_history();
   nb_off_.assign(k + 1, 0);
   nb_j_.clear();
   shear_.clear();
+  dmax_.clear();
   primed_ = false;
 }
 
@@ -566,7 +675,7 @@ void Engine::set_cell(const CellGeometry& cell) {
   planes_.push_back(Plane{{c, 0, s * c}, -b * c, {}, true});
   planes_.push_back(Plane{{0, -c, s * c}, -b * c, {}, true});
   planes_.push_back(Plane{{0, c, s * c}, -b * c, {}, true});
-  wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
+  reset_wall_history();
 }
 
 int Engine::add_plane(const Plane& p) {
@@ -574,7 +683,7 @@ int Engine::add_plane(const Plane& p) {
   capsule_lists_.clear();
   // Wall history is indexed planes first, then capsules: keep it consistent.
   planes_.push_back(p);
-  wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
+  reset_wall_history();
   return static_cast<int>(planes_.size()) - 1;
 }
 
@@ -582,7 +691,7 @@ int Engine::add_capsule(const Capsule& c) {
   plane_lists_.clear();
   capsule_lists_.clear();
   capsules_.push_back(c);
-  wall_shear_.assign(3 * r.size() * (planes_.size() + capsules_.size()), 0.0);
+  reset_wall_history();
   return static_cast<int>(capsules_.size()) - 1;
 }
 
@@ -727,6 +836,7 @@ void Engine::build_neighbours() {
   std::swap(nb_off_, nb_off_old_);
   std::swap(nb_j_, nb_j_old_);
   std::swap(shear_, shear_old_);
+  std::swap(dmax_, dmax_old_);
   const bool have_old = nb_off_old_.size() == n + 1;
   nb_off_.assign(n + 1, 0);
   nb_j_.clear();
@@ -761,8 +871,10 @@ void Engine::build_neighbours() {
     nb_j_.insert(nb_j_.end(), cand, cand + c);
     nb_off_[i + 1] = nb_j_.size();
   }
-  // Carry the tangential history over: both lists are sorted by (i, j).
+  // Carry the tangential history (and delta_max) over: both lists are sorted by (i, j).
   shear_.assign(3 * nb_j_.size(), 0.0);
+  dmax_.assign(hys_ ? nb_j_.size() : 0, 0.0);
+  const bool carry_dmax = hys_ && dmax_old_.size() == nb_j_old_.size();
   if (have_old && !shear_old_.empty()) {
     for (std::size_t i = 0; i < n; ++i) {
       std::size_t a = nb_off_old_[i];
@@ -773,6 +885,7 @@ void Engine::build_neighbours() {
           shear_[3 * k] = shear_old_[3 * a];
           shear_[3 * k + 1] = shear_old_[3 * a + 1];
           shear_[3 * k + 2] = shear_old_[3 * a + 2];
+          if (carry_dmax) dmax_[k] = dmax_old_[a];
         }
       }
     }
@@ -805,10 +918,12 @@ struct Engine::WallGather {
   // The batch through wall_kernel(), its results into the springs and sums in batch order.
   void flush() {
     if (lanes == 0) return;
-    wall_kernel(wb, lanes, e.dt_);
+    if (e.hys_) wall_kernel_hys(wb, lanes, e.dt_);
+    else wall_kernel(wb, lanes, e.dt_);
     for (int l = 0; l < lanes; ++l) {
       const auto i = static_cast<std::size_t>(wb.i[l]);
       const std::size_t hk = wb.hk[l];
+      if (e.hys_) e.wall_dmax_[hk] = wb.dmax[l];
       e.wall_shear_[3 * hk] = wb.shx[l];
       e.wall_shear_[3 * hk + 1] = wb.shy[l];
       e.wall_shear_[3 * hk + 2] = wb.shz[l];
@@ -823,6 +938,7 @@ struct Engine::WallGather {
   void clear_spring(std::size_t hk) {
     double* h = &e.wall_shear_[3 * hk];
     if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) h[0] = h[1] = h[2] = 0.0;
+    if (e.hys_ && e.wall_dmax_[hk] != 0.0) e.wall_dmax_[hk] = 0.0;
   }
   // Particle i against wall object obj; n points from the wall into the particle.
   void add(std::size_t i, std::size_t obj, Vec3 nv, double overlap, double r_eff, Vec3 wall_vel,
@@ -852,6 +968,12 @@ struct Engine::WallGather {
     wb.rolling[l] = law.rolling_friction;
     wb.coh[l] = law.cohesion_j_m3;
     wb.pull_off[l] = law.pull_off_n;
+    if (e.hys_) {
+      wb.k1_pre[l] = law.k1_pre;
+      wb.k2_ratio[l] = law.k2_ratio;
+      wb.zeta2[l] = 2.0 * law.zeta;
+      wb.dmax[l] = e.wall_dmax_[hk];
+    }
     if (lanes == WallBatch::kLanes) flush();
   }
 };
@@ -926,6 +1048,13 @@ void Engine::pair_forces() {
   law.friction = pp_.friction;
   law.rolling = pp_.rolling_friction;
   law.dt = dt_;
+  law.k1_pre = pp_.k1_pre;
+  law.k2_ratio = pp_.k2_ratio;
+  law.plastic = 1.0 - 1.0 / pp_.k2_ratio;
+  // 2 zeta sqrt(m*) from the per-pair prefactor -2 sqrt(5/6) beta sqrt(2 E* m*).
+  law.zeta_damp = 2.0 * pp_.zeta / (-kDampPre * pp_.beta * std::sqrt(2.0 * pp_.e_star_pa));
+  const bool hys = hys_;
+  double* __restrict pdmax = dmax_.data();
   const std::size_t* __restrict off = nb_off_.data();
   const int* __restrict nbj = nb_j_.data();
   const double* __restrict preff = pair_reff_.data();
@@ -936,10 +1065,12 @@ void Engine::pair_forces() {
   PairBatch bt;  // ~19 kB on the stack, filled before it is read
   int lanes = 0;
   auto flush = [&] {
-    pair_kernel(bt, lanes, law);
+    if (hys) pair_kernel_hys(bt, lanes, law);
+    else pair_kernel(bt, lanes, law);
     for (int l = 0; l < lanes; ++l) {
       const std::size_t k = bt.k[l];
       const auto i = static_cast<std::size_t>(bt.i[l]), j = static_cast<std::size_t>(bt.j[l]);
+      if (hys) pdmax[k] = bt.dmax[l];
       pfn[k] = bt.fn[l];
       pov[k] = bt.ov[l];
       psh[3 * k] = bt.shx[l];
@@ -964,6 +1095,7 @@ void Engine::pair_forces() {
         psh[3 * k] = psh[3 * k + 1] = psh[3 * k + 2] = 0.0;
         pfn[k] = 0.0;
         pov[k] = 0.0;
+        if (hys) pdmax[k] = 0.0;
         continue;
       }
       const int l = lanes++;
@@ -981,6 +1113,7 @@ void Engine::pair_forces() {
       bt.reff[l] = preff[k];
       bt.damp[l] = pdamp[k];
       bt.ieff[l] = 1.0 / (pinv_i[i] + pinv_i[j]);
+      if (hys) bt.dmax[l] = pdmax[k];
       if (lanes == PairBatch::kLanes) flush();
     }
   }
@@ -1078,6 +1211,13 @@ void Engine::pair_forces_fast() {
   law.friction = pp_.friction;
   law.rolling = pp_.rolling_friction;
   law.dt = dt_;
+  law.k1_pre = pp_.k1_pre;
+  law.k2_ratio = pp_.k2_ratio;
+  law.plastic = 1.0 - 1.0 / pp_.k2_ratio;
+  // 2 zeta sqrt(m*) from the per-pair prefactor -2 sqrt(5/6) beta sqrt(2 E* m*).
+  law.zeta_damp = 2.0 * pp_.zeta / (-kDampPre * pp_.beta * std::sqrt(2.0 * pp_.e_star_pa));
+  const bool hys = hys_;
+  double* __restrict pdmax = dmax_.data();
   const std::size_t* __restrict off = nb_off_.data();
   const int* __restrict nbj = nb_j_.data();
   const double* __restrict preff = pair_reff_.data();
@@ -1088,10 +1228,12 @@ void Engine::pair_forces_fast() {
   PairBatchF bt;
   int lanes = 0;
   auto flush = [&] {
-    pair_kernel_f(bt, lanes, law);
+    if (hys) pair_kernel_f_hys(bt, lanes, law);
+    else pair_kernel_f(bt, lanes, law);
     for (int l = 0; l < lanes; ++l) {
       const std::size_t k = bt.k[l];
       const auto i = static_cast<std::size_t>(bt.i[l]), j = static_cast<std::size_t>(bt.j[l]);
+      if (hys) pdmax[k] = bt.dmax[l];
       pfn[k] = bt.fn[l];
       pov[k] = bt.ov[l];
       psh[3 * k] = bt.shx[l];
@@ -1118,6 +1260,7 @@ void Engine::pair_forces_fast() {
         psh[3 * k] = psh[3 * k + 1] = psh[3 * k + 2] = 0.0;
         pfn[k] = 0.0;
         pov[k] = 0.0;
+        if (hys) pdmax[k] = 0.0;
         continue;
       }
       const int l = lanes++;
@@ -1143,6 +1286,7 @@ void Engine::pair_forces_fast() {
       bt.reff[l] = static_cast<float>(preff[k]);
       bt.damp[l] = static_cast<float>(pdamp[k]);
       bt.ieff[l] = static_cast<float>(1.0 / (pinv_i[i] + pinv_i[j]));
+      if (hys) bt.dmax[l] = static_cast<float>(pdmax[k]);
       if (lanes == PairBatchF::kLanes) flush();
     }
   }
@@ -1335,8 +1479,8 @@ void Engine::step() {
   const std::size_t n = r.size();
   if (!primed_) {
     if (needs_rebuild()) build_neighbours();
-    if (wall_shear_.size() != 3 * n * (planes_.size() + capsules_.size()))
-      wall_shear_.assign(3 * n * (planes_.size() + capsules_.size()), 0.0);
+    if (wall_shear_.size() != 3 * n * (planes_.size() + capsules_.size())) reset_wall_history();
+    if (preset_plastic_) preset_plastic_history();
     compute_forces();
     primed_ = true;
   }
@@ -1377,6 +1521,46 @@ double Engine::kinetic_energy_j() const {
   return e;
 }
 
+void Engine::preset_plastic_history() {
+  preset_plastic_ = false;
+  // delta_p = delta_max (1 - k1/k2) = delta: delta_max = delta / (1 - 1/k2_ratio).
+  auto dmax_for = [](double ov, const PairLaw& law) {
+    return law.k2_ratio > 1.0 ? ov / (1.0 - 1.0 / law.k2_ratio) : ov;
+  };
+  const std::size_t n = r.size();
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t k = nb_off_[i]; k < nb_off_[i + 1]; ++k) {
+      const auto j = static_cast<std::size_t>(nb_j_[k]);
+      const double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
+      const double ov = r[i] + r[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
+      if (ov > 0.0) dmax_[k] = dmax_for(ov, pp_);
+    }
+  for (std::size_t p = 0; p < planes_.size(); ++p) {
+    const Plane& pl = planes_[p];
+    if (!pl.active) continue;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double ov = r[i] - (pl.n.x * x[i] + pl.n.y * y[i] + pl.n.z * z[i] - pl.offset_m);
+      if (ov > 0.0) wall_dmax_[p * n + i] = dmax_for(ov, pc_);
+    }
+  }
+}
+
+double Engine::max_speed_m_s() const {
+  double v2 = 0.0;
+  for (std::size_t i = 0; i < r.size(); ++i)
+    v2 = std::max(v2, vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i]);
+  return std::sqrt(v2);
+}
+
+double Engine::pair_max_overlap_m(int i, int j) const {
+  if (!hys_ || i == j || nb_off_.size() != r.size() + 1) return 0.0;
+  const auto a = static_cast<std::size_t>(std::min(i, j));
+  const int b = std::max(i, j);
+  for (std::size_t k = nb_off_[a]; k < nb_off_[a + 1]; ++k)
+    if (nb_j_[k] == b) return k < dmax_.size() ? dmax_[k] : 0.0;
+  return 0.0;
+}
+
 std::size_t Engine::contact_count() const {
   std::size_t c = 0;
   for (double o : pair_ov_) c += o > 0 ? 1 : 0;
@@ -1400,7 +1584,7 @@ void Engine::touching_pairs(std::vector<std::pair<int, int>>& out) const {
 std::size_t Engine::bytes_allocated() const {
   std::size_t b = 0;
   for (const auto* v : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                        &r, &m, &weight_, &inv_m, &inv_i, &shear_, &shear_old_, &pair_fn_, &pair_ov_, &pair_reff_, &pair_damp_, &x0_,
+                        &r, &m, &weight_, &inv_m, &inv_i, &shear_, &shear_old_, &dmax_, &dmax_old_, &wall_dmax_, &pair_fn_, &pair_ov_, &pair_reff_, &pair_damp_, &x0_,
                         &y0_, &z0_, &bin_xyzr_, &wall_shear_, &b_kn_, &b_ks_, &b_gn_, &b_gs_, &b_area_,
                         &b_len0_, &b_sig_, &b_tau_, &b_fn_safe_, &b_fs2_safe_, &b_us_})
     b += v->capacity() * sizeof(double);

@@ -92,6 +92,9 @@ Packing fill_cell(const DemParams& params, const CellGeometry& cell, std::uint64
   fp.inertia_scale = 1.0;  // the packing is physical whatever the pick uses
   fp.rotational_inertia_scale = 1.0;
   fp.engine = EngineKind::reference;  // one packing for both engines (not in packing_key)
+  // and for both contact laws (not in packing_key): a pick under the hysteretic law starts
+  // with the settled overlaps as permanent set (Engine::start_plastically_set).
+  fp.contact_law = ContactLaw::hertz;
   Engine e(fp);
   e.set_cell(cell);
   e.set_particles(to_m(x), to_m(y), to_m(z), to_m(r));

@@ -68,11 +68,14 @@ void read_pair(JsonReader& r, const char* key, PairCoefficients& c) {
 }  // namespace
 
 const char* engine_name(EngineKind k) { return k == EngineKind::fast ? "fast" : "reference"; }
+const char* contact_law_name(ContactLaw k) {
+  return k == ContactLaw::hysteretic ? "hysteretic" : "hertz";
+}
 
 DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where) {
   DemParams p;
   JsonReader r(j, where);
-  r.check_keys({"engine", "particle", "needle", "cell", "particle_particle", "particle_needle",
+  r.check_keys({"engine", "contact_law", "hysteretic", "particle", "needle", "cell", "particle_particle", "particle_needle",
               "particle_cell", "gravity_m_s2", "target_particles", "radius_ratio",
               "radius_min_mm", "expected_solid_fraction", "dt_fraction_of_rayleigh", "dt_s", "fill_dt_fraction_of_rayleigh", "inertia_scale", "rotational_inertia_scale",
               "skin_mm", "fill_fall_s", "fill_rest_s", "fill_overfill", "bond_gap_factor",
@@ -87,6 +90,19 @@ DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where
   read_pair(r, "particle_needle", p.particle_needle);
   read_pair(r, "particle_cell", p.particle_cell);
   r.read("engine", p.engine, {{"reference", EngineKind::reference}, {"fast", EngineKind::fast}});
+  r.read("contact_law", p.contact_law,
+         {{"hertz", ContactLaw::hertz}, {"hysteretic", ContactLaw::hysteretic}});
+  if (auto h = r.sub("hysteretic")) {
+    h->check_keys({"k1_factor", "k2_over_k1", "damping_ratio", "dt_fraction_of_contact"});
+    h->read("k1_factor", p.hysteretic.k1_factor, 1e-4, 1e3);
+    // 0 (from the restitution) or a ratio >= 1: below 1 the unloading would create energy.
+    h->read("k2_over_k1", p.hysteretic.k2_over_k1, 0.0, 1e4);
+    if (p.hysteretic.k2_over_k1 != 0.0 && p.hysteretic.k2_over_k1 < 1.0)
+      h->fail("k2_over_k1", "expected 0 (from the restitution) or >= 1, got " +
+                                std::to_string(p.hysteretic.k2_over_k1));
+    h->read("damping_ratio", p.hysteretic.damping_ratio, 0.0, 2.0);
+    h->read("dt_fraction_of_contact", p.hysteretic.dt_fraction_of_contact, 0.001, 0.5);
+  }
   r.read("gravity_m_s2", p.gravity_m_s2, 0.0, 100.0);
   r.read("target_particles", p.target_particles, 10, 200000);
   r.read("radius_ratio", p.radius_ratio, 1.0, 5.0);

@@ -112,6 +112,7 @@ Engine make_engine(const PlugSetup& s, const std::vector<std::size_t>& order) {
     r[k] = pk.r_mm[i] * 1e-3;
   }
   e.set_particles(x, y, z, r);
+  e.start_plastically_set();  // hysteretic law: the settled overlaps are the permanent set
   e.set_cohesion_scale(s.params.moisture_factor(s.seedling.moisture_pct));
   // Root bonds: near neighbours, probability by zone, strength by root binding and age
   // (taller seedling = older = more root mass; assumed linear around 50 mm). Drawn in the
@@ -437,6 +438,13 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
       sampled = true;
     }
     e.step();
+    if (t1 < t_grip) {
+      const double v = 1e3 * e.max_speed_m_s();
+      if (v > res.entry_max_speed_mm_s) {
+        res.entry_max_speed_mm_s = v;
+        res.entry_max_speed_t_s = t1;
+      }
+    }
     double up = 0.0;
     for (int k = 0; k < 4; ++k) up -= e.capsule_force_n(k).z;
     if (p.inertia_scale != 1.0) {

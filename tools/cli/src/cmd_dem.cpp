@@ -106,6 +106,8 @@ nlohmann::json result_json(const dem::PickResult& r) {
           {"particles", r.particles},
           {"steps", r.steps},
           {"neighbour_builds", r.neighbour_builds},
+          {"entry_max_speed_mm_s", r.entry_max_speed_mm_s},
+          {"entry_max_speed_t_s", r.entry_max_speed_t_s},
           {"dt_s", r.dt_s},
           {"rayleigh_time_s", r.rayleigh_time_s},
           {"sim_time_s", r.sim_time_s},
@@ -271,10 +273,10 @@ void run_dem(const DemOptions& o) {
     create_vtk_dir(o.vtk_dir);
     setup.vtk_dir = o.vtk_dir;
   }
-  std::printf("time step %.3g s = %.3f x Rayleigh time %.3g s (r = %.3f mm, inertia x%g, spin inertia x%g), %s engine\n",
-              params.dt_s > 0 ? params.dt_s : params.dt_fraction_of_rayleigh * tr,
-              params.dt_s > 0 ? params.dt_s / tr : params.dt_fraction_of_rayleigh, tr, pk.r_min_mm,
-              params.inertia_scale, params.rotational_inertia_scale, dem::engine_name(params.engine));
+  const double dt_pick = dem::time_step_s(params, pk.r_min_mm * 1e-3);
+  std::printf("time step %.3g s = %.3f x Rayleigh time %.3g s (r = %.3f mm, inertia x%g, spin inertia x%g), %s engine, %s contacts\n",
+              dt_pick, dt_pick / tr, tr, pk.r_min_mm, params.inertia_scale, params.rotational_inertia_scale,
+              dem::engine_name(params.engine), dem::contact_law_name(params.contact_law));
   t0 = Clock::now();
   dem::PickResult r = dem::run_pick(setup, c);
   r.wall_s = seconds_since(t0);
@@ -299,6 +301,8 @@ void print_pick(const plant::PickConditions& c, const plant::Seedling& s, const 
   std::printf("  %d particles, %llu steps of %.3g s (%.3f s simulated) in %.2f s wall, %zu neighbour builds\n", r.particles,
               static_cast<unsigned long long>(r.steps), r.dt_s, r.sim_time_s, r.wall_s,
               r.neighbour_builds);
+  std::printf("  fastest particle while the needles enter and close: %.0f mm/s at %.1f ms\n", r.entry_max_speed_mm_s,
+              r.entry_max_speed_t_s * 1e3);
 }
 
 // ---- bench ---------------------------------------------------------------------
@@ -311,10 +315,12 @@ struct BenchDemOptions {
   std::string cache_dir;
   bool no_pick = false;
   std::string engine = "reference";
+  std::string params_path;
 };
 
 void bench_dem(const BenchDemOptions& o) {
   dem::DemParams p;
+  if (!o.params_path.empty()) p = dem::dem_params_from_json(rowfeed::load_json_file(o.params_path), o.params_path);
   p.engine = o.engine == "fast" ? dem::EngineKind::fast : dem::EngineKind::reference;
   dem::CellGeometry cell = dem::CellGeometry::for_tray(72);
   int steps = o.steps, warm = o.warm;
@@ -377,6 +383,8 @@ void bench_dem(const BenchDemOptions& o) {
               cpp, bpp, e.neighbour_builds() - builds0, dem::force_kernel_isa());
   double pick_wall = 0.0, pick_cpu = 0.0;
   std::uint64_t pick_steps = 0;
+  std::size_t pick_builds = 0;
+  double pick_entry_speed = 0.0;
   if (!o.peer && !o.no_pick) {
     auto c = dem::hu2022_conditions(72, 34.0, 4.0);
     t0 = Clock::now();
@@ -385,13 +393,15 @@ void bench_dem(const BenchDemOptions& o) {
     pick_cpu = thread_cpu_s() - c0;
     pick_wall = seconds_since(t0);
     pick_steps = res.steps;
+    pick_builds = res.neighbour_builds;
+    pick_entry_speed = res.entry_max_speed_mm_s;
     std::printf("one pick (depth 34, clamp 4, %.3f s simulated, %llu steps): %.2f s wall on 1 core\n",
                 res.sim_time_s, static_cast<unsigned long long>(res.steps), pick_wall);
   }
-  std::printf("particle_steps_per_s=%.4g contacts_per_particle=%.3f bytes_per_particle=%.0f particles=%zu steps=%d dt=%.3g dt_over_rayleigh=%.4f loop_s=%.3f loop_cpu_s=%.3f pick_wall_s=%.3f pick_cpu_s=%.3f pick_steps=%llu peer_problem=%d isa=%s engine=%s\n",
+  std::printf("particle_steps_per_s=%.4g contacts_per_particle=%.3f bytes_per_particle=%.0f particles=%zu steps=%d dt=%.3g dt_over_rayleigh=%.4f loop_s=%.3f loop_cpu_s=%.3f pick_wall_s=%.3f pick_cpu_s=%.3f pick_steps=%llu pick_builds=%zu pick_entry_max_speed_mm_s=%.0f peer_problem=%d isa=%s engine=%s contact_law=%s\n",
               pss, cpp, bpp, e.size(), steps, e.dt_s(), e.dt_s() / tr, loop_s, loop_cpu, pick_wall, pick_cpu,
-              static_cast<unsigned long long>(pick_steps), o.peer ? 1 : 0, dem::force_kernel_isa(),
-              dem::engine_name(p.engine));
+              static_cast<unsigned long long>(pick_steps), pick_builds, pick_entry_speed, o.peer ? 1 : 0,
+              dem::force_kernel_isa(), dem::engine_name(p.engine), dem::contact_law_name(p.contact_law));
 }
 }  // namespace
 
@@ -468,6 +478,7 @@ void register_bench_dem(CLI::App& bench) {
       ->check(integer_in(20, 200000));
   cmd->add_option("--cache", o->cache_dir, "packing cache folder (default: temp dir)");
   cmd->add_flag("--no-pick", o->no_pick, "skip the one-pick wall time");
+  cmd->add_option("--params", o->params_path, "DEM parameters, JSON (keys of DemParams; --engine still applies)");
   cmd->add_option("--engine", o->engine, "force kernels: reference (double) or fast (float kernels)")
       ->check(CLI::IsMember({"reference", "fast"}))
       ->capture_default_str();

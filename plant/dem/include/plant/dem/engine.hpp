@@ -33,8 +33,20 @@ struct PairLaw {
   double rolling_friction = 0.0;
   double cohesion_j_m3 = 0.0;
   double pull_off_n = 0.0;
-  static PairLaw make(const Material& a, const Material& b, const PairCoefficients& c);
+  // ContactLaw::hysteretic only: k1 = k1_pre * R* (k1_factor E*), k2 = k2_ratio * k1, the
+  // dashpot 2 zeta sqrt(m* k2) while the spring pushes.
+  double k1_pre = 0.0;
+  double k2_ratio = 1.0;
+  double zeta = 0.0;
+  static PairLaw make(const Material& a, const Material& b, const PairCoefficients& c,
+                      const HystereticLaw& h = {});
 };
+
+/// The step an engine takes when not given one, for smallest particle radius r_min_m: dt_s if
+/// set, else dt_fraction_of_rayleigh * Rayleigh time * sqrt(inertia_scale); with the
+/// hysteretic law at most dt_fraction_of_contact * pi sqrt(m*/k2) of the smallest particle
+/// against a particle, the cell and a needle (R* <= r_min).
+double time_step_s(const DemParams& p, double r_min_m);
 
 /// A half space wall: a point p is inside when dot(n, p) >= offset_m; moves with vel_m_s.
 struct Plane {
@@ -91,6 +103,12 @@ class Engine {
   /// A bond between i and j at their present distance; strengths in Pa; zone = root zone id.
   void add_bond(int i, int j, double tensile_pa, double shear_pa, int zone);
 
+  /// Hysteretic law: at the first step every touching contact (particle pairs, planes) takes
+  /// its overlap then as permanent set, delta_p = delta, so it starts at zero force on its
+  /// stiff branch (a plug settled under another law, or pressed in its tray, does not spring
+  /// apart); no effect with the hertz law.
+  void start_plastically_set() { preset_plastic_ = hys_; }
+
   void step();
   double dt_s() const { return dt_; }
   double time_s() const { return time_; }
@@ -106,6 +124,11 @@ class Engine {
   // Statistics.
   double kinetic_energy_j() const;
   std::size_t contact_count() const;  ///< particle-particle pairs with overlap > 0
+  /// Fastest particle speed now, m/s.
+  double max_speed_m_s() const;
+  /// Hysteretic law: the largest overlap (m) particle pair (i, j) has reached in this contact;
+  /// 0 when they are not listed or apart (or with the hertz law).
+  double pair_max_overlap_m(int i, int j) const;
   /// Normal force magnitudes (N) and overlaps (m) of touching particle pairs, appended.
   void collect_contacts(std::vector<double>& force_n, std::vector<double>& overlap_m) const;
   /// Pairs (i < j) touching now (overlap > 0), appended.
@@ -130,6 +153,7 @@ class Engine {
   void plane_forces(WallGather& g);
   void capsule_forces(WallGather& g);
   void build_neighbours();
+  void reset_wall_history();  // springs (and delta_max) of every particle x wall object, zeroed
   bool needs_rebuild();  // also notes the drift when the list stays
   bool have_list() const { return nb_off_.size() == r.size() + 1 && x0_.size() == r.size(); }
   /// Whether displacements since the build, ranging over [lo, hi] per axis (m), call for a
@@ -143,6 +167,9 @@ class Engine {
   double time_ = 0.0;
   std::uint64_t steps_ = 0;
   bool primed_ = false;
+  bool hys_ = false;  // ContactLaw::hysteretic
+  bool preset_plastic_ = false;  // start_plastically_set() pending
+  void preset_plastic_history();
   double cohesion_scale_ = 1.0;
   double skin_ = 0.0;
   double r_max_ = 0.0;
@@ -152,6 +179,7 @@ class Engine {
   std::vector<std::size_t> nb_off_, nb_off_old_;
   std::vector<int> nb_j_, nb_j_old_;
   std::vector<double> shear_, shear_old_;  // 3 per pair: tangential spring displacement
+  std::vector<double> dmax_, dmax_old_;    // hysteretic law: largest overlap per pair (m)
   std::vector<double> pair_fn_, pair_ov_;  // last normal force (N), overlap (m)
   std::vector<double> pair_reff_, pair_damp_;  // per listed pair: R*, normal damping prefactor
   std::vector<double> x0_, y0_, z0_;       // positions at the last build
@@ -162,6 +190,7 @@ class Engine {
   std::vector<Plane> planes_;
   std::vector<Capsule> capsules_;
   std::vector<double> wall_shear_;  // 3 per particle per wall object
+  std::vector<double> wall_dmax_;   // hysteretic law: largest overlap per particle per wall object
   double drift_m_ = 0.0;  // largest displacement component since the last build, m
   // Per plane: the particles (ascending) that may reach it, as of neighbour build `build` and
   // the plane at n, offset_m.

@@ -46,6 +46,34 @@ struct CellGeometry {
 enum class EngineKind { reference, fast };
 const char* engine_name(EngineKind k);
 
+/// The normal contact law of particle-particle, particle-needle and particle-cell contacts
+/// (`DemParams::contact_law`, JSON "contact_law": "hertz" | "hysteretic").
+/// hertz: LIGGGHTS `hertz` (elastic, restitution by a dashpot), every bit as before.
+/// hysteretic: Walton-Braun (1986) elasto-plastic linear springs: loading k1 while the overlap
+/// grows past the largest it has reached (delta_max), unloading and reloading k2 >= k1 about
+/// the permanent overlap delta_p = delta_max (1 - k1/k2); the spring never pulls (adhesion
+/// stays the SJKR and pull-off terms). The tangential spring, friction, rolling and cohesion
+/// are those of hertz. delta_max is per-pair history, kept with the tangential spring.
+enum class ContactLaw { hertz, hysteretic };
+const char* contact_law_name(ContactLaw k);
+
+/// Constants of the hysteretic law (ContactLaw::hysteretic).
+struct HystereticLaw {
+  /// k1 = k1_factor * E* * R* (N/m): the loading stiffness per pair, with E* and R* of the pair
+  /// (so it scales with particle size like a linear spring of a continuum of modulus ~E*).
+  double k1_factor = 0.5;
+  /// k2 / k1 of each pair type; 0 = 1/e^2 from that pair's restitution (Table 6), the
+  /// Walton-Braun result e = sqrt(k1/k2) for a head-on impact.
+  double k2_over_k1 = 0.0;
+  /// Viscous normal damping while the spring pushes, as a fraction of critical for k2
+  /// (0 = the hysteresis alone dissipates).
+  double damping_ratio = 0.0;
+  /// The step: at most this fraction of pi sqrt(m*/k2), the duration of an elastic impact on the
+  /// stiff branch, for the smallest particle against a particle, the cell and a needle (and never
+  /// more than the Rayleigh-based step).
+  double dt_fraction_of_contact = 0.1;
+};
+
 /// Everything the DEM needs besides geometry, packing and seedling. Defaults: HU et al. 2022
 /// Table 6 for materials and coefficients, LIGGGHTS peer deck for what Table 6 lacks.
 struct DemParams {
@@ -65,6 +93,8 @@ struct DemParams {
   double expected_solid_fraction = 0.53;  ///< for deriving r_min (peer packing: 0.531)
 
   EngineKind engine = EngineKind::reference;  ///< force kernels of a pick (see EngineKind)
+  ContactLaw contact_law = ContactLaw::hertz;  ///< normal law of the pick (filling: always hertz)
+  HystereticLaw hysteretic{};
   double dt_fraction_of_rayleigh = 0.2;  ///< dt = this * Rayleigh time of the smallest particle
   double dt_s = 0.0;                      ///< > 0: fixed time step instead
   double skin_mm = 0.0;                   ///< Verlet skin; 0 = 0.4 * r_min (peer: 0.2 mm at 0.5 mm)

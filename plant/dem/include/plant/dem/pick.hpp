@@ -74,6 +74,10 @@ struct PickResult {
   int particles = 0;
   std::uint64_t steps = 0;
   std::size_t neighbour_builds = 0;  ///< Verlet list rebuilds during the pick
+  /// Fastest particle while the needles enter and close (before the lift), mm/s: what the
+  /// entering needles throw (a rebuild is due whenever a particle moves half the skin).
+  double entry_max_speed_mm_s = 0.0;
+  double entry_max_speed_t_s = 0.0;  ///< when it was reached (from the pick's start)
   double dt_s = 0.0;
   double rayleigh_time_s = 0.0;      ///< of the smallest particle
   double sim_time_s = 0.0;
