@@ -154,6 +154,20 @@ std::vector<Parameter> make_parameters() {
   dem("dem.bond_shear_pa", {"bond_shear_pa"}, "Pa", 0, 1e9, "root bond shear strength");
   dem("dem.bond_modulus_pa", {"bond_modulus_pa"}, "Pa", 1, 1e10, "root bond stiffness per area times length");
   dem("dem.moisture_optimum_pct", {"moisture_optimum_pct"}, "%", 0, 100, "moisture of the strongest cohesion");
+  // The hysteretic contact law's constants (a factor of either selects that law; the
+  // config/dem_plastic.json calibration: k1 2, k2/k1 3 with dem.bond_modulus_pa 7e6).
+  auto hys = [&p](const char* name, const char* key, double lo, double hi, const char* about) {
+    p.push_back({name, "", lo, hi, {}, about,
+                 [key](RunSetup& s, double v) {
+                   s.dem_params["contact_law"] = "hysteretic";
+                   s.dem_params["hysteretic"][key] = v;
+                 },
+                 true, true, false});
+  };
+  hys("dem.hysteretic_k1_factor", "k1_factor", 1e-4, 1e3,
+      "hysteretic law (selects it): loading stiffness k1 / (E* R*) (config/dem_plastic.json: 2)");
+  hys("dem.hysteretic_k2_over_k1", "k2_over_k1", 1, 1e4,
+      "hysteretic law (selects it): unloading / loading stiffness (config/dem_plastic.json: 3)");
   return p;
 }
 
