@@ -91,14 +91,6 @@ struct PairLawConsts {
   double k1_pre = 0.0, k2_ratio = 1.0, plastic = 0.0, zeta_damp = 0.0;
 };
 
-// The hysteretic (Walton-Braun) normal spring at overlap ov with delta_max dmax (already
-// raised to ov when exceeded): loading k1 ov, unloading and reloading k2 (ov - delta_p), never
-// pulling. Returns the spring force; branch-free.
-inline double hysteretic_spring(double ov, double dmax, double k1, double k2, double plastic) {
-  const double load = k1 * ov;
-  const double unload = k2 * (ov - plastic * dmax);
-  return std::max(std::min(load, unload), 0.0);
-}
 
 // Hertz-Mindlin (or, Hys, the hysteretic normal spring) + SJKR + CDT of lanes [0, count),
 // branch-free so the loop vectorises; a lane's result is bit for bit what a pair-by-pair
@@ -124,12 +116,17 @@ inline __attribute__((always_inline)) void pair_kernel_body(PairBatch& b, int co
     const double gn = b.damp[l] * std::sqrt(sq);  // -2 sqrt(5/6) beta sqrt(2 E* sq m*)
     double fn_el;
     if constexpr (Hys) {
+      // hysteretic_spring() spelt out as selects, which GCC if-converts (the std::max/min
+      // form left this loop scalar: "control flow in loop").
       const double k1 = c.k1_pre * reff, k2 = c.k2_ratio * k1;
-      const double dmax = std::max(b.dmax[l], ov);
+      const double dm0 = b.dmax[l];
+      const double dmax = dm0 > ov ? dm0 : ov;
       b.dmax[l] = dmax;
-      const double spring = hysteretic_spring(ov, dmax, k1, k2, c.plastic);
+      const double load = k1 * ov, unload = k2 * (ov - c.plastic * dmax);
+      const double sp = unload < load ? unload : load;
       const double dash = c.zeta_damp * b.damp[l] * std::sqrt(k2) * vn;
-      fn_el = spring > 0.0 ? spring - dash : 0.0;
+      const double pushed = sp - dash;
+      fn_el = sp > 0.0 ? pushed : 0.0;
     } else {
       fn_el = kn * ov - gn * vn;
     }
@@ -286,12 +283,16 @@ inline __attribute__((always_inline)) void wall_kernel_body(WallBatch& b, int co
     const double gn = -kDampPre * b.beta[l] * std::sqrt(2.0 * es * sq * b.m[l]);
     double fn;
     if constexpr (Hys) {
+      // As in pair_kernel_body(): selects, so the loop if-converts.
       const double k1 = b.k1_pre[l] * reff, k2 = b.k2_ratio[l] * k1;
-      const double dmax = std::max(b.dmax[l], ov);
+      const double dm0 = b.dmax[l];
+      const double dmax = dm0 > ov ? dm0 : ov;
       b.dmax[l] = dmax;
-      const double spring = hysteretic_spring(ov, dmax, k1, k2, 1.0 - 1.0 / b.k2_ratio[l]);
+      const double load = k1 * ov, unload = k2 * (ov - (1.0 - 1.0 / b.k2_ratio[l]) * dmax);
+      const double sp = unload < load ? unload : load;
       const double dash = b.zeta2[l] * std::sqrt(b.m[l] * k2) * vn;
-      fn = (spring > 0.0 ? spring - dash : 0.0) - (b.coh[l] * b.area[l] + b.pull_off[l]);
+      const double pushed = sp - dash;
+      fn = (sp > 0.0 ? pushed : 0.0) - (b.coh[l] * b.area[l] + b.pull_off[l]);
     } else {
       fn = kn * ov - gn * vn - (b.coh[l] * b.area[l] + b.pull_off[l]);
     }
@@ -984,10 +985,12 @@ void Engine::compute_forces() {
   // particle) order.
   clear_forces();
   if (params_.engine == EngineKind::fast) {
-    pair_forces_fast();
+    if (hys_) pair_forces_fast<true>();
+    else pair_forces_fast<false>();
     bond_forces_fast();
   } else {
-    pair_forces();
+    if (hys_) pair_forces<true>();
+    else pair_forces<false>();
     bond_forces();
   }
   obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
@@ -1019,6 +1022,7 @@ void Engine::clear_forces() {
 // gathering the touching ones into a batch; the batch's forces are computed lane by lane in
 // a loop the compiler vectorises, then summed into the particles in list order, so the sums
 // (and every bit of the result) are those of a pair-by-pair loop.
+template <bool Hys>
 void Engine::pair_forces() {
   const std::size_t n = r.size();
   // Local views: the stores into the force sums cannot alias the state, so the compiler keeps
@@ -1053,7 +1057,6 @@ void Engine::pair_forces() {
   law.plastic = 1.0 - 1.0 / pp_.k2_ratio;
   // 2 zeta sqrt(m*) from the per-pair prefactor -2 sqrt(5/6) beta sqrt(2 E* m*).
   law.zeta_damp = 2.0 * pp_.zeta / (-kDampPre * pp_.beta * std::sqrt(2.0 * pp_.e_star_pa));
-  const bool hys = hys_;
   double* __restrict pdmax = dmax_.data();
   const std::size_t* __restrict off = nb_off_.data();
   const int* __restrict nbj = nb_j_.data();
@@ -1065,12 +1068,12 @@ void Engine::pair_forces() {
   PairBatch bt;  // ~19 kB on the stack, filled before it is read
   int lanes = 0;
   auto flush = [&] {
-    if (hys) pair_kernel_hys(bt, lanes, law);
+    if constexpr (Hys) pair_kernel_hys(bt, lanes, law);
     else pair_kernel(bt, lanes, law);
     for (int l = 0; l < lanes; ++l) {
       const std::size_t k = bt.k[l];
       const auto i = static_cast<std::size_t>(bt.i[l]), j = static_cast<std::size_t>(bt.j[l]);
-      if (hys) pdmax[k] = bt.dmax[l];
+      if constexpr (Hys) pdmax[k] = bt.dmax[l];
       pfn[k] = bt.fn[l];
       pov[k] = bt.ov[l];
       psh[3 * k] = bt.shx[l];
@@ -1095,7 +1098,7 @@ void Engine::pair_forces() {
         psh[3 * k] = psh[3 * k + 1] = psh[3 * k + 2] = 0.0;
         pfn[k] = 0.0;
         pov[k] = 0.0;
-        if (hys) pdmax[k] = 0.0;
+        if constexpr (Hys) pdmax[k] = 0.0;
         continue;
       }
       const int l = lanes++;
@@ -1113,7 +1116,7 @@ void Engine::pair_forces() {
       bt.reff[l] = preff[k];
       bt.damp[l] = pdamp[k];
       bt.ieff[l] = 1.0 / (pinv_i[i] + pinv_i[j]);
-      if (hys) bt.dmax[l] = pdmax[k];
+      if constexpr (Hys) bt.dmax[l] = pdmax[k];
       if (lanes == PairBatch::kLanes) flush();
     }
   }
@@ -1184,6 +1187,7 @@ void Engine::bond_forces() {
 }
 
 // pair_forces() with the float kernel (EngineKind::fast); the same walk, order and sums.
+template <bool Hys>
 void Engine::pair_forces_fast() {
   const std::size_t n = r.size();
   const double* __restrict px = x.data();
@@ -1216,7 +1220,6 @@ void Engine::pair_forces_fast() {
   law.plastic = 1.0 - 1.0 / pp_.k2_ratio;
   // 2 zeta sqrt(m*) from the per-pair prefactor -2 sqrt(5/6) beta sqrt(2 E* m*).
   law.zeta_damp = 2.0 * pp_.zeta / (-kDampPre * pp_.beta * std::sqrt(2.0 * pp_.e_star_pa));
-  const bool hys = hys_;
   double* __restrict pdmax = dmax_.data();
   const std::size_t* __restrict off = nb_off_.data();
   const int* __restrict nbj = nb_j_.data();
@@ -1228,12 +1231,12 @@ void Engine::pair_forces_fast() {
   PairBatchF bt;
   int lanes = 0;
   auto flush = [&] {
-    if (hys) pair_kernel_f_hys(bt, lanes, law);
+    if constexpr (Hys) pair_kernel_f_hys(bt, lanes, law);
     else pair_kernel_f(bt, lanes, law);
     for (int l = 0; l < lanes; ++l) {
       const std::size_t k = bt.k[l];
       const auto i = static_cast<std::size_t>(bt.i[l]), j = static_cast<std::size_t>(bt.j[l]);
-      if (hys) pdmax[k] = bt.dmax[l];
+      if constexpr (Hys) pdmax[k] = bt.dmax[l];
       pfn[k] = bt.fn[l];
       pov[k] = bt.ov[l];
       psh[3 * k] = bt.shx[l];
@@ -1260,7 +1263,7 @@ void Engine::pair_forces_fast() {
         psh[3 * k] = psh[3 * k + 1] = psh[3 * k + 2] = 0.0;
         pfn[k] = 0.0;
         pov[k] = 0.0;
-        if (hys) pdmax[k] = 0.0;
+        if constexpr (Hys) pdmax[k] = 0.0;
         continue;
       }
       const int l = lanes++;
@@ -1286,7 +1289,7 @@ void Engine::pair_forces_fast() {
       bt.reff[l] = static_cast<float>(preff[k]);
       bt.damp[l] = static_cast<float>(pdamp[k]);
       bt.ieff[l] = static_cast<float>(1.0 / (pinv_i[i] + pinv_i[j]));
-      if (hys) bt.dmax[l] = static_cast<float>(pdmax[k]);
+      if constexpr (Hys) bt.dmax[l] = static_cast<float>(pdmax[k]);
       if (lanes == PairBatchF::kLanes) flush();
     }
   }

@@ -365,6 +365,7 @@ void bench_dem(const BenchDemOptions& o) {
     r.push_back(pk->r_mm[i] * 1e-3);
   }
   e.set_particles(x, y, z, r);
+  e.start_plastically_set();  // hysteretic law: the settled plug at rest, as a pick starts it
   for (int k = 0; k < warm; ++k) e.step();
   const std::size_t builds0 = e.neighbour_builds();
   t0 = Clock::now();

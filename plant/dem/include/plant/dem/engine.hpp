@@ -145,8 +145,10 @@ class Engine {
   void compute_forces();
   // compute_forces() in parts, in the order they add to the sums.
   void clear_forces();  // gravity, no torque
-  void pair_forces();   // particle-particle contacts
+  template <bool Hys>
+  void pair_forces();   // particle-particle contacts (Hys: the hysteretic law)
   void bond_forces();
+  template <bool Hys>
   void pair_forces_fast();  // the same in single-precision kernels (EngineKind::fast)
   void bond_forces_fast();
   struct WallGather;    // wall and needle contacts in touch, batched for the wall kernel
