@@ -116,7 +116,7 @@ void SeedlingHandling::observe(Machine& m, double dt_s) {
     case Phase::carrying: {
       swing_due_s_ += dt_s;
       const bool releasing = st.rod.rod_mm < grip_rod_mm_ * (1.0 - drop_.release_fraction);
-      if (swing_due_s_ >= kSwingStep_s * (1.0 - 1e-9) || releasing) {
+      if (swing_due_s_ > 0.0 && (swing_due_s_ >= kSwingStep_s * (1.0 - 1e-9) || releasing)) {
         carry(m, swing_due_s_);
         swing_due_s_ = 0.0;
         arm_speed_prev_mm_s_ = st.horizontal.speed_mm_s;
