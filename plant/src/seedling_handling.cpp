@@ -231,7 +231,7 @@ void SeedlingHandling::carry(const Machine& m, double dt_s) {
   const double ml = drop_.plug_mass_g * 1e-3 * l_mm * 1e-3;  // kg m
   std::vector<double>& leaf_force_n = leaf_force_n_;
   leaf_force_n.assign(claws_.size(), 0.0);  // sized once per claw count: no allocation here
-  // Each swing's sin and cos once a sub-step: the leaves use the sin, the swing both.
+  // Each swing's sin and cos once a swing step: the leaves use the sin, the swing both.
   std::vector<double>& sin_y = swing_y_sin_;
   sin_y.resize(claws_.size());
   std::vector<double>& cos_y = swing_y_cos_;
