@@ -96,11 +96,6 @@ ProcessImage::ProcessImage(const hal::SymbolTable& symbols) : symbols_(symbols) 
   for (int i = 0; i < 2; ++i) analog_[i].assign(need[4 + i], 0.0);
 }
 
-std::uint32_t ProcessImage::area_size(hal::Area area) const {
-  const int i = area_index(area);
-  return static_cast<std::uint32_t>(i < 4 ? bytes_[i].size() : analog_[i - 4].size());
-}
-
 void ProcessImage::outside(const hal::Address& a, std::uint64_t size) const {
   throw rowfeed::ConfigError("address " + a.str() + " is outside the " + area_name(a.area) + " area (" +
                              std::to_string(size) + " bytes)");
@@ -136,9 +131,7 @@ void ProcessImage::set_bit(const hal::Address& a, bool on) {
   }
   // set_typed's BOOL case without its conversions: the input image is written every scan.
   check(b, 1);
-  auto& byte = bytes_[area_index(a.area)][a.byte];
-  const auto mask = static_cast<std::uint8_t>(1u << a.bit);
-  byte = on ? static_cast<std::uint8_t>(byte | mask) : static_cast<std::uint8_t>(byte & ~mask);
+  write_bit(b, on);
   if (!forced_.empty()) reimpose(a.area, a.byte, 1);
 }
 
@@ -236,13 +229,7 @@ void ProcessImage::write_raw(const hal::Address& a, hal::DataType type, double v
     return;
   }
   switch (type) {
-    case hal::DataType::BOOL: {
-      auto& byte = bytes_[area_index(a.area)][a.byte];
-      const auto mask = static_cast<std::uint8_t>(1u << a.bit);
-      byte = v != 0.0 ? static_cast<std::uint8_t>(byte | mask)
-                      : static_cast<std::uint8_t>(byte & ~mask);
-      break;
-    }
+    case hal::DataType::BOOL: write_bit(a, v != 0.0); break;
     case hal::DataType::BYTE: write_uint(a, 1, saturate<std::uint8_t>(v)); break;
     case hal::DataType::WORD: write_uint(a, 2, saturate<std::uint16_t>(v)); break;
     case hal::DataType::INT:

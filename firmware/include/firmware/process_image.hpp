@@ -11,6 +11,7 @@
 /// and the output binding sends the forced value to the HAL. Forces are re-imposed after
 /// every write that touches their bytes, so overlapping reads agree (forcing M10.0 shows in
 /// MB10 and MW10). Unforcing leaves the last value in place until the next write.
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string_view>
@@ -133,7 +134,10 @@ class ProcessImage {
   /// Throws ConfigError when unknown or a BOOL.
   RealRef real(std::string_view symbol);
 
-  std::uint32_t area_size(hal::Area area) const;  ///< bytes
+  std::uint32_t area_size(hal::Area area) const {  ///< bytes
+    const auto i = static_cast<std::size_t>(area);
+    return static_cast<std::uint32_t>(i < 4 ? bytes_[i].size() : i < 6 ? analog_[i - 4].size() : 0);
+  }
   /// Every area to 0 (a cold restart); forces are re-imposed.
   void clear();
 
@@ -143,12 +147,17 @@ class ProcessImage {
   }
   // Every bit the scan touches passes here: inline, with the throw out of line.
   void check(const hal::Address& a, std::uint32_t bytes) const {
-    const auto i = static_cast<std::size_t>(a.area);
-    const std::uint64_t size = i < 4 ? bytes_[i].size() : i < 6 ? analog_[i - 4].size() : 0;
+    const std::uint64_t size = area_size(a.area);
     const std::uint64_t need = is_analog(a.area) ? 1 : bytes;
     if (static_cast<std::uint64_t>(a.byte) + need > size || a.bit > 7) outside(a, size);
   }
   [[noreturn]] void outside(const hal::Address& a, std::uint64_t size) const;
+  // A non-analog BOOL at a checked address.
+  void write_bit(const hal::Address& a, bool on) {
+    auto& byte = bytes_[static_cast<std::size_t>(a.area)][a.byte];
+    const auto mask = static_cast<std::uint8_t>(1u << a.bit);
+    byte = on ? static_cast<std::uint8_t>(byte | mask) : static_cast<std::uint8_t>(byte & ~mask);
+  }
   std::uint64_t read_uint(const hal::Address& a, std::uint32_t bytes) const;
   void write_uint(const hal::Address& a, std::uint32_t bytes, std::uint64_t v);
   void write_raw(const hal::Address& a, hal::DataType type, double v);
