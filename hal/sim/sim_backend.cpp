@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <set>
 #include <utility>
 
@@ -123,8 +124,8 @@ SignalNames SimBackend::signal_names() {
 // ---- construction and configuration -------------------------------------------------------
 
 SimBackend::SimBackend(const hal::SymbolTable& symbols, const nlohmann::json& sim_config, plant::World& world,
-                       Duration substep, std::string origin)
-    : symbols_(symbols), config_(sim_config), origin_(std::move(origin)), substep_(substep), world_(world) {}
+                       std::string origin)
+    : symbols_(symbols), config_(sim_config), origin_(std::move(origin)), world_(world) {}
 
 SimBackend::~SimBackend() = default;
 
@@ -156,9 +157,10 @@ const Symbol& symbol_for(const SymbolTable& symbols, const JsonReader& sec, cons
 }  // namespace
 
 void SimBackend::configure() {
-  if (!(substep_ > Duration::zero())) throw ConfigError(origin_ + ": substep: must be > 0");
   JsonReader r(config_, origin_);
-  r.check_keys({"inputs", "analog_inputs", "outputs", "analog_outputs", "axes", "max_pulse_rate_hz"});
+  r.check_keys({"inputs", "analog_inputs", "outputs", "analog_outputs", "axes", "max_pulse_rate_hz",
+                "plant_substep_us"});
+  configure_substep(r);
   std::set<std::string> mapped;
   if (auto sec = r.sub("inputs")) configure_inputs(*sec, mapped);
   if (auto sec = r.sub("analog_inputs")) configure_analog_inputs(*sec, mapped);
@@ -167,6 +169,19 @@ void SimBackend::configure() {
   check_every_symbol_mapped(r, mapped);
   r.read_positive("max_pulse_rate_hz", max_pulse_rate_hz_, "Hz");
   if (auto sec = r.sub("axes")) configure_axes(*sec);
+}
+
+void SimBackend::configure_substep(JsonReader& r) {
+  double us = to_seconds(kDefaultSubstep) * 1e6;
+  if (!r.read("plant_substep_us", us, 1.0, 1000.0, "us")) return;
+  const double stable_s = world_.machine().stable_substep_s();
+  if (us * 1e-6 > kMaxSubstepOfStable * stable_s) {
+    char msg[200];
+    std::snprintf(msg, sizeof msg, "%g us is above %.1f of the belt axes' stability limit %.0f us (at most %.0f us)", us,
+                  kMaxSubstepOfStable, stable_s * 1e6, std::floor(kMaxSubstepOfStable * stable_s * 1e6));
+    r.fail("plant_substep_us", msg);
+  }
+  substep_ = Duration{std::llround(us * 1e3)};  // the plant clock's whole nanoseconds
 }
 
 void SimBackend::configure_inputs(JsonReader& sec, std::set<std::string>& mapped) {

@@ -59,6 +59,31 @@ double DriveAxisParams::steps_per_mm() const {
   return motor.microsteps_per_rev() / (std::numbers::pi * belt.pulley_diameter_mm);
 }
 
+namespace {
+// Stability limit of drift-kick-drift for x'' + 2 z w x' + w^2 x = 0 with the damping force
+// from the velocity at the step's start: the amplification matrix's eigenvalues stay on or
+// inside the unit circle while w dt <= 2 (sqrt(1 + z^2) - z).
+double dkd_stable_step_s(double stiffness, double damping, double mass) {
+  const double w = std::sqrt(stiffness / mass);
+  const double z = damping / (2.0 * mass * w);
+  return 2.0 / w * (std::sqrt(1.0 + z * z) - z);
+}
+}  // namespace
+
+double DriveAxisParams::stable_substep_s() const {
+  const double r = belt.pulley_radius_m();
+  const double belt_k_rot = belt.belt_stiffness_n_per_m * r * r;  // N m/rad at the pulley
+  const double field_k_rot = motor.holding_torque_n_m * motor.rotor_teeth();
+  const double rotor = dkd_stable_step_s(field_k_rot + belt_k_rot,
+                                         motor.electrical_damping_n_m_s + motor.bearing_damping_n_m_s +
+                                             belt.belt_damping_n_s_per_m * r * r,
+                                         motor.rotor_inertia_kg_m2 + belt.pulley_inertia_kg_m2);
+  const double carriage = dkd_stable_step_s(belt.belt_stiffness_n_per_m,
+                                            belt.belt_damping_n_s_per_m + belt.viscous_friction_n_s_per_m,
+                                            belt.carriage_mass_kg);
+  return std::min(rotor, carriage);
+}
+
 DriveAxis::DriveAxis(Params p, double initial_mm)
     : p_(p), motor_(p.motor), steps_per_mm_(p.steps_per_mm()), initial_mm_(initial_mm), x_m_(initial_mm * 1e-3) {
   state_.position_mm = initial_mm;

@@ -200,6 +200,11 @@ bool Machine::quiescent(const MachineCommands& cmd) const {
   return true;
 }
 
+double Machine::stable_substep_s() const {
+  return std::min({horizontal_.params().stable_substep_s(), vertical_.params().stable_substep_s(),
+                   spread_.drive().params().stable_substep_s()});
+}
+
 void Machine::idle(double dt_s, int n) {
   for (int i = 0; i < n; ++i) state_.t_s += dt_s;
 }

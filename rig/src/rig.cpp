@@ -25,7 +25,7 @@ firmware::TaskConfig task_config(const nlohmann::json& j, const std::string& ori
   firmware::TaskConfig t;
   double period_ms = hal::to_seconds(t.period) * 1e3, watchdog_ms = hal::to_seconds(t.watchdog) * 1e3;
   JsonReader r(j, origin);
-  // 0.1 ms .. 1 s: the periods a PLC's cyclic task is set to; the plant's sub-step is 0.1 ms.
+  // 0.1 ms .. 1 s: the periods a PLC's cyclic task is set to (the plant's sub-step: sim.json).
   r.read("scan_period_ms", period_ms, 0.1, 1000.0, "ms");
   r.read("watchdog_ms", watchdog_ms, 0.1, 1000.0, "ms");
   r.finish();
@@ -120,8 +120,7 @@ Rig::Rig(const ConfigFolder& config, const WorldChoice& world, const BackendChoi
     : config_(config) {
   if (backend.hal == "sim") {
     world_ = make_world(config, world, std::move(plug));
-    sim_ = std::make_unique<hal::sim::SimBackend>(config.symbols, config.sim_map, *world_,
-                                                  std::chrono::microseconds{100}, config.file("sim.json"));
+    sim_ = std::make_unique<hal::sim::SimBackend>(config.symbols, config.sim_map, *world_, config.file("sim.json"));
     if (auto s = sim_->init(); !s.ok()) throw ConfigError("sim backend: " + s.message);
     if (auto s = sim_->activate(); !s.ok()) throw ConfigError("sim backend: " + s.message);
     backend_ = sim_.get();

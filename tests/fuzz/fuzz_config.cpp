@@ -86,7 +86,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   refused_or_read([&] { (void)hal::SymbolTable::from_json(j, "symbols.json"); });
   refused_or_read([&] {
     auto world = rig::make_world(*fx.shipped, rig::WorldChoice{});
-    hal::sim::SimBackend sim(fx.shipped->symbols, j, *world, std::chrono::microseconds{100}, "sim.json");
+    hal::sim::SimBackend sim(fx.shipped->symbols, j, *world, "sim.json");
     if (sim.init().ok()) (void)sim.activate();
   });
   refused_or_read([&] { (void)plant::Machine::params_from_json(j, "machine.json"); });

@@ -107,6 +107,7 @@ TEST_CASE("config/sim.json wires every symbol of config/symbols.json", "[sim][ba
   CHECK(b->activate().state == State::active);
   // Pulses per mm are the machine's: 1600 microsteps / (pi * 45.48 mm) = 11.198 (TIAN et al. 2023).
   CHECK(b->generator("horizontal")->limits().pulses_per_mm == Approx(11.1985).epsilon(1e-4));
+  CHECK(b->substep() == std::chrono::microseconds(250));
 }
 
 TEST_CASE("init refuses a bad map and names the key", "[sim][backend]") {
@@ -169,6 +170,29 @@ TEST_CASE("init refuses a bad map and names the key", "[sim][backend]") {
     cfg = sim_config();
     cfg["axes"]["horizontal"]["max_speed_mm_s"] = 10000;
     CHECK_THAT(init_error(cfg), Contains("axes.horizontal.max_speed_mm_s"));
+  }
+  SECTION("plant sub-step: a number of us, above 0, below 0.6 of the axes' stability limit") {
+    auto cfg = sim_config();
+    cfg["plant_substep_us"] = 100;
+    auto b = make(cfg);
+    REQUIRE(b->init().ok());
+    CHECK(b->substep() == std::chrono::microseconds(100));
+    cfg.erase("plant_substep_us");
+    auto d = make(cfg);
+    REQUIRE(d->init().ok());
+    CHECK(d->substep() == SimBackend::kDefaultSubstep);
+    // The default axes' limit is 0.488 ms (DriveAxisParams::stable_substep_s): 292 us at most.
+    cfg["plant_substep_us"] = 292;
+    CHECK(make(cfg)->init().ok());
+    cfg["plant_substep_us"] = 293;
+    CHECK_THAT(init_error(cfg), Contains("sim config: plant_substep_us: 293 us is above 0.6 of the belt axes' "
+                                         "stability limit 488 us (at most 292 us)"));
+    for (const nlohmann::json& bad : {nlohmann::json(0), nlohmann::json(-250), nlohmann::json("250"),
+                                      nlohmann::json(5000), nlohmann::json(nullptr)}) {
+      INFO(bad.dump());
+      cfg["plant_substep_us"] = bad;
+      CHECK_THAT(init_error(cfg), Contains("sim config: plant_substep_us"));
+    }
   }
   SECTION("unknown top-level key") {
     auto cfg = sim_config();
@@ -397,6 +421,6 @@ TEST_CASE("a 4 s scan loop is bit-identical for the same seed", "[sim][backend]"
   const auto a = run(7);
   const auto b = run(7);
   CHECK(a.first == b.first);
-  CHECK(a.second == 40000u);  // 4 s / 100 us
+  CHECK(a.second == 16000u);  // 4 s / 250 us, the default sub-step
   CHECK(b.second == a.second);
 }

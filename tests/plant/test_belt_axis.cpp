@@ -30,6 +30,34 @@ TEST_CASE("steps per mm follow from the pulley and the microsteps", "[belt_axis]
   CHECK(p.steps_per_mm() == Approx(11.198).margin(0.001));
 }
 
+TEST_CASE("the stable sub-step bound holds the axis 5 % below it and not 5 % above it", "[belt_axis]") {
+  // The field jumps one full step and holds: below the limit the rotor's ringing decays,
+  // above it the explicit step feeds it until the field's sine caps it (a limit cycle).
+  auto ringing_after = [](const DriveAxisParams& p, double dt_s) {
+    DriveAxis axis(p, 100.0);
+    double worst = 0.0;
+    const int n = static_cast<int>(0.3 / dt_s);
+    for (int i = 0; i < n; ++i) {
+      const auto& s = axis.step(dt_s, {p.motor.microsteps, true, 0.0});
+      if (i > n / 2) worst = std::max(worst, std::abs(s.motor.speed_rad_s));
+      if (!std::isfinite(s.motor.speed_rad_s)) return 1e9;
+    }
+    return worst;
+  };
+  DriveAxisParams spread;  // 1.2 N m, as config/machine.json's spread
+  DriveAxisParams strong;  // 3 N m, 6 kg: machine.json's horizontal
+  strong.motor.holding_torque_n_m = 3.0;
+  strong.belt.carriage_mass_kg = 6.0;
+  // 2/w (sqrt(1 + z^2) - z): w = sqrt((3 * 50 + 4e5 r^2) / 6.4e-5) = 2362 rad/s, z = 0.579.
+  CHECK(strong.stable_substep_s() == Approx(0.4881e-3).epsilon(2e-3));
+  CHECK(spread.stable_substep_s() == Approx(0.5227e-3).epsilon(2e-3));
+  for (const DriveAxisParams& p : {spread, strong}) {
+    const double limit = p.stable_substep_s();
+    CHECK(ringing_after(p, 0.95 * limit) < 1e-3);  // rad/s, from a ring of ~1 rad/s
+    CHECK(ringing_after(p, 1.05 * limit) > 10.0);
+  }
+}
+
 TEST_CASE("trapezoid 371 mm in 1 s arrives with no lost steps", "[belt_axis]") {
   CHECK(kSpreadMove.speed_mm_s == Approx(494.67).margin(0.01));
   CHECK(kSpreadMove.accel_mm_s2 == Approx(1978.7).margin(0.1));

@@ -1,4 +1,4 @@
-// The plant as the simulation runs it (0.1 ms sub-steps, axes at rest held instead of
+// The plant as the simulation runs it (0.25 ms sub-steps, axes at rest held instead of
 // integrated, quiet scans batched) against a fine-step reference (0.01 ms, every sub-step
 // integrated) over one whole pick-and-drop cycle of the 72-cell machine. Both are given the
 // pulse trains as the sim backend gives them: the count at each sub-step's end and its
@@ -138,8 +138,9 @@ double worst_edge_s(const Edges& a, const Edges& b, bool crossing) {
 
 TEST_CASE("the fast plant follows the fully integrated plant and a fine-step reference through a whole cycle",
           "[machine][accuracy]") {
-  constexpr double kFast = 1e-4, kFine = 1e-5;
-  // fast: as the simulation runs (0.1 ms, shortcuts); plain: 0.1 ms, every sub-step
+  constexpr double kFast = 2.5e-4, kFine = 1e-5;  // the sim backend's default sub-step
+  constexpr int kFinePerFast = 25, kFastPerScan = 4;
+  // fast: as the simulation runs (0.25 ms, shortcuts); plain: 0.25 ms, every sub-step
   // integrated (the model before the shortcuts); fine: 0.01 ms, every sub-step integrated.
   Machine fast(params(true), 72, 1, 7), plain(params(false), 72, 1, 7), fine(params(false), 72, 1, 7);
   const Cycle cycle(210.0);  // the 72-cell spread's full travel: 5 x (85 - 43) mm
@@ -163,12 +164,12 @@ TEST_CASE("the fast plant follows the fully integrated plant and a fine-step ref
     plain.step(kFast, c);
     fast_edges.see(t, fast);
     plain_edges.see(t, plain);
-    for (int j = 1; j <= 10; ++j) {
+    for (int j = 1; j <= kFinePerFast; ++j) {
       const double tf = (k - 1) * kFast + j * kFine;
       fine.step(kFine, cycle.at(tf, kFine, fine));
       fine_edges.see(tf, fine);
     }
-    if (k % 10 == 0) {  // a scan boundary
+    if (k % kFastPerScan == 0) {  // a scan boundary (1 ms)
       ++scan_reads;
       if (signals(fast.state().sensors) != signals(fine.state().sensors)) ++scan_reads_differ;
     }
@@ -185,14 +186,16 @@ TEST_CASE("the fast plant follows the fully integrated plant and a fine-step ref
   INFO("plain - fine: " << line(plain_vs_fine));
   INFO("edges, fast - fine: " << worst_edge_s(fast_edges, fine_edges, true) * 1e3 << " ms where the position crossed");
   // What the shortcuts cost: within 0.01 mm of the same model integrated at every sub-step,
-  // every switch edge in the same sub-step (0.1 ms).
+  // every switch edge in the same sub-step.
   for (double mm : vs_plain.mm) CHECK(mm <= 0.01);
-  CHECK(worst_edge_s(fast_edges, plain_edges, false) <= 1e-4 + 1e-9);
+  CHECK(worst_edge_s(fast_edges, plain_edges, false) <= kFast + 1e-9);
   // The issue's bar against 0.01 ms sub-steps: every axis within 0.01 mm over the whole cycle
-  // and every switch edge within 0.1 ms. Measured (this test's messages): horizontal 0.0040,
-  // vertical 0.0020, spread 0.0018, rod 0.0000 mm, edges 0.005 ms where the position crossed.
+  // and every switch edge within 0.1 ms. Measured (this test's messages): horizontal 0.0071,
+  // vertical 0.0049, spread 0.0049, rod 0.0000 mm, edges 0.015 ms where the position crossed
+  // (at 0.1 ms sub-steps: 0.0040 / 0.0020 / 0.0018 / 0 mm and 0.005 ms; at 0.35 ms the
+  // vertical axis is off by 0.0101 mm, hence the sim backend's 0.6 of the stability limit).
   // Before (a plain kick-drift step fed the end-of-sub-step count, the rod's lag stepped
-  // explicitly) it was 0.105 / 0.079 / 0.072 / 0.045 mm and 0.18 ms.
+  // explicitly) it was 0.105 / 0.079 / 0.072 / 0.045 mm and 0.18 ms at 0.1 ms.
   for (double mm : vs_fine.mm) CHECK(mm <= 0.01);
   CHECK(worst_edge_s(fast_edges, fine_edges, true) <= 1e-4);
   // What the PLC's inputs read at each scan (every 1 ms): the same in both, but where a

@@ -38,8 +38,9 @@ TEST_CASE("plc.json sets the scan period and watchdog of every task the rig make
   auto task = r.make_task(homing);
   task.run_scans(4);
   CHECK(task.now() == std::chrono::microseconds(10000));
-  // The sim backend advances the plant by the same period: 25 sub-steps of 0.1 ms a scan.
-  CHECK(r.sim()->substeps() == 100);
+  // The sim backend advances the plant by the same period: 10 sub-steps of 0.25 ms a scan.
+  CHECK(r.sim()->substep() == std::chrono::microseconds(250));
+  CHECK(r.sim()->substeps() == 40);
   // Absent: the defaults.
   CHECK(rig::ConfigFolder::load(config_with_plc("").string()).task.period == std::chrono::milliseconds(1));
   for (const char* bad : {R"({"scan_period_ms": 0})", R"({"scan_period_ms": 5000})", R"({"scan_perod_ms": 1})",

@@ -41,6 +41,13 @@ struct DriveAxisParams {
   static DriveAxisParams from_json(const nlohmann::json& j, const std::string& where, const DriveAxisParams& base);
   /// Commanded microsteps per mm of carriage travel: microsteps/rev / (pi * d).
   double steps_per_mm() const;
+  /// The longest sub-step, s, at which DriveAxis::step()'s explicit drift-kick-drift is
+  /// stable: 2/w (sqrt(1 + z^2) - z) (w, z: natural frequency and damping ratio; the damping
+  /// is taken at the step's start) for the rotor's mode (held by the field at holding torque
+  /// and by the belt to a still carriage, damped by the driver and the belt) and for the
+  /// carriage's (on the belt to a still pulley), whichever is shorter. Within 2 % above the
+  /// coupled axis's limit: 0.488 ms against 0.484 ms for the default horizontal axis.
+  double stable_substep_s() const;
 };
 
 struct DriveAxisInputs {

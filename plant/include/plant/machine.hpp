@@ -94,8 +94,11 @@ class Machine {
   /// run, the first starts indexed under the arm (0: no tray); seed feeds bounce and noise.
   Machine(Params p, int tray_cells, int trays_in_magazine, std::uint64_t seed);
 
-  /// One sub-step (dt_s ~ 1e-4). No allocation.
+  /// One sub-step (dt_s ~ 2.5e-4, at most ~0.6 stable_substep_s()). No allocation.
   const MachineState& step(double dt_s, const MachineCommands& cmd);
+  /// The shortest of the three belt axes' DriveAxisParams::stable_substep_s(), s (the push
+  /// rod's lag and the tray changer are stepped exactly).
+  double stable_substep_s() const;
   /// step(dt, cmd) would change nothing but the clock: every axis at rest with the same
   /// commands, the rod and the conveyor still, no switch bouncing, no fault, no pot noise.
   bool quiescent(const MachineCommands& cmd) const;

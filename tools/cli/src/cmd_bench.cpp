@@ -196,7 +196,8 @@ void profile_scan(const rig::ConfigFolder& config, int repeats) {
 void bench_scan(const BenchOptions& o) {
   std::vector<double> ratios;
   double sim_s = 0;
-  std::uint64_t scans = 0;
+  std::uint64_t scans = 0, substeps = 0;
+  double substep_ms = 0.0, period_ms = 0.0;
   const rig::ConfigFolder config = config_folder(o.common);
   if (o.profile) profile_scan(config, o.repeats);
   for (int r = 0; r < o.repeats; ++r) {
@@ -208,14 +209,16 @@ void bench_scan(const BenchOptions& o) {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     sim_s = hal::to_seconds(task.now());
     scans = task.stats().scans;
+    substeps = rig.sim()->substeps();
+    substep_ms = hal::to_seconds(rig.sim()->substep()) * 1e3;
+    period_ms = hal::to_seconds(config.task.period) * 1e3;
     ratios.push_back(sim_s / wall);
     std::printf("run %d: %.3f s simulated in %.4f s wall = %.0fx real time\n", r + 1, sim_s, wall,
                 sim_s / wall);
   }
   const double m = median(ratios);
-  const auto substeps = static_cast<std::uint64_t>(sim_s / 1e-4 + 0.5);  // the sim backend's 0.1 ms
-  std::printf("homing run, 1 ms scans, 0.1 ms plant sub-steps: median %.0fx real time over %d runs\n",
-              m, o.repeats);
+  std::printf("homing run, %g ms scans, %g ms plant sub-steps: median %.0fx real time over %d runs\n", period_ms,
+              substep_ms, m, o.repeats);
   std::printf("sim_s_per_wall_s=%.0f scans=%llu substeps=%llu sim_s=%.3f repeats=%d\n", m,
               static_cast<unsigned long long>(scans), static_cast<unsigned long long>(substeps),
               sim_s, o.repeats);

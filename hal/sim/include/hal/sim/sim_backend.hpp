@@ -8,7 +8,8 @@
 ///    "analog_outputs": {},
 ///    "axes": {"horizontal": {"plant": "horizontal", "max_speed_mm_s": 1000,
 ///                            "max_accel_mm_s2": 5000, "reference": "h_home"}, ...},
-///    "max_pulse_rate_hz": 100000}
+///    "max_pulse_rate_hz": 100000,
+///    "plant_substep_us": 250}
 /// Every I / Q / AI / AQ symbol of the table needs an entry ("const.false" / "const.true"
 /// for an input with nothing behind it, "none" for an output that drives nothing).
 /// signal_names() lists what the plant offers.
@@ -77,10 +78,10 @@ class SimPhaseObserver {
 class SimBackend : public hal::Backend {
  public:
   /// `sim_config`: the map above. `world`: the simulated machine with its seedlings, which
-  /// write() advances (it outlives the backend). `substep`: the plant's fixed step (> 0).
-  /// `origin` names the config in error messages; every mapping error is reported by init().
+  /// write() advances (it outlives the backend). `origin` names the config in error
+  /// messages; every mapping error is reported by init().
   SimBackend(const hal::SymbolTable& symbols, const nlohmann::json& sim_config, plant::World& world,
-             Duration substep = std::chrono::microseconds{100}, std::string origin = "sim config");
+             std::string origin = "sim config");
   ~SimBackend() override;
   SimBackend(const SimBackend&) = delete;
   SimBackend& operator=(const SimBackend&) = delete;
@@ -112,7 +113,15 @@ class SimBackend : public hal::Backend {
   const Panel& panel() const { return panel_; }
   /// Plant time, advanced by write().
   Duration plant_time() const { return t_; }
+  /// The plant's fixed step ("plant_substep_us", kDefaultSubstep when absent); set by init().
   Duration substep() const { return substep_; }
+  /// 0.25 ms: within 0.01 mm and 0.1 ms of 0.01 ms sub-steps over a whole cycle
+  /// (tests/plant/test_fast_plant.cpp), half of the default axes' stability limit.
+  static constexpr Duration kDefaultSubstep = std::chrono::microseconds{250};
+  /// "plant_substep_us" is refused above this fraction of plant::Machine::stable_substep_s():
+  /// past ~0.6 of it a whole cycle leaves the 0.01 mm of the fine-step reference (0.35 ms on
+  /// the default axes, whose limit is 0.48 ms).
+  static constexpr double kMaxSubstepOfStable = 0.6;
   /// Sub-steps run since construction.
   std::uint64_t substeps() const { return substeps_; }
   /// nullptr (the default): no calls.
@@ -135,6 +144,7 @@ class SimBackend : public hal::Backend {
   friend class SimBackdoor;
   // configure() and its parts; each throws ConfigError naming origin_ and the key.
   void configure();
+  void configure_substep(JsonReader& r);
   void configure_inputs(JsonReader& section, std::set<std::string>& mapped);
   void configure_analog_inputs(JsonReader& section, std::set<std::string>& mapped);
   void configure_outputs(JsonReader& section, std::set<std::string>& mapped);
@@ -159,7 +169,7 @@ class SimBackend : public hal::Backend {
   hal::SymbolTable symbols_;
   nlohmann::json config_;
   std::string origin_;
-  Duration substep_;
+  Duration substep_ = kDefaultSubstep;
   plant::World& world_;
   Panel panel_;
   plant::MachineCommands cmd_;
