@@ -46,7 +46,7 @@ IoBinding::IoBinding(hal::Backend& backend, ProcessImage& image, std::vector<std
       case hal::Area::input:
         if (!is_bit) break;
         if (auto* d = backend_.digital_input(s.name)) {
-          digital_in_.push_back({s.address, d, s.input_filter, s.name});
+          digital_in_.push_back({BitRef(image_, s.address), d, s.input_filter, s.name});
         } else {
           missing.push_back("digital input " + s.name + " (" + s.address.str() + ")");
         }
@@ -61,7 +61,7 @@ IoBinding::IoBinding(hal::Backend& backend, ProcessImage& image, std::vector<std
       case hal::Area::output:
         if (!is_bit) break;
         if (auto* d = backend_.digital_output(s.name)) {
-          digital_out_.push_back({s.address, d, s.safe_value != 0.0});
+          digital_out_.push_back({BitRef(image_, s.address), d, s.safe_value != 0.0});
         } else {
           missing.push_back("digital output " + s.name + " (" + s.address.str() + ")");
         }
@@ -130,14 +130,14 @@ void IoBinding::read(Duration now, Duration period) {
       in.edge = in.first_differ;
     }
     in.raw = raw;
-    image_.set_bit(in.address, in.filtered);
+    in.bit.set(in.filtered);
   }
   first_read_ = false;
   for (const auto& in : analog_in_) image_.set_real(in.address, in.device->value());
 }
 
 void IoBinding::write(Duration now, Duration period) {
-  for (const auto& out : digital_out_) out.device->set(safe_ ? out.safe : image_.get_bit(out.address));
+  for (const auto& out : digital_out_) out.device->set(safe_ ? out.safe : out.bit.get());
   for (const auto& out : analog_out_) {
     out.device->set(safe_ ? out.safe : image_.get_typed(out.address, out.type));
   }

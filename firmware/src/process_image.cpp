@@ -78,8 +78,13 @@ bool same_operand(const hal::Address& a, const hal::Address& b) {
 
 }  // namespace
 
-bool BitRef::get() const { return image_->get_bit(address_); }
-void BitRef::set(bool on) { image_->set_bit(address_, on); }
+BitRef::BitRef(ProcessImage& image, const hal::Address& address) : image_(&image), address_(address) {
+  image.check(address, 1);
+  if (!image.is_analog(address.area)) {
+    byte_ = &image.bytes_[static_cast<std::size_t>(address.area)][address.byte];
+    mask_ = static_cast<std::uint8_t>(1u << address.bit);
+  }
+}
 
 double RealRef::get() const { return image_->get_typed(address_, type_); }
 void RealRef::set(double value) { image_->set_typed(address_, type_, value); }

@@ -127,6 +127,11 @@ TEST_CASE("process image: references by symbol name", "[image]") {
   CHECK(static_cast<bool>(start));
   start.set(false);
   CHECK_FALSE(start.get());
+  // The reference reads the image's byte, whoever wrote it, and writes only its own bit.
+  img.set_byte(addr("IB1"), 0xFF);
+  CHECK(start.get());
+  start = false;
+  CHECK(img.get_byte(addr("IB1")) == 0xFB);
 
   auto rod = img.real("AI_ROD_MM");
   rod = 48.75;

@@ -73,7 +73,7 @@ class IoBinding {
 
  private:
   struct DigitalIn {
-    hal::Address address;
+    BitRef bit;
     hal::DigitalInput* device;
     Duration filter;
     std::string name;
@@ -89,7 +89,7 @@ class IoBinding {
     hal::AnalogInput* device;
   };
   struct DigitalOut {
-    hal::Address address;
+    BitRef bit;
     hal::DigitalOutput* device;
     bool safe;
   };

@@ -31,11 +31,13 @@ class ProcessImage;
 /// copying the value): write `a = b.get();`.
 class BitRef {
  public:
-  BitRef(ProcessImage& image, const hal::Address& address) : image_(&image), address_(address) {}
+  /// Throws ConfigError when the address lies outside its area (checked here once, not on
+  /// every get and set).
+  BitRef(ProcessImage& image, const hal::Address& address);
   BitRef(const BitRef&) = default;
   BitRef& operator=(const BitRef&) = delete;
 
-  bool get() const;
+  bool get() const;  // inline, after ProcessImage
   void set(bool on);
   operator bool() const { return get(); }
   BitRef& operator=(bool on) {
@@ -47,6 +49,10 @@ class BitRef {
  private:
   ProcessImage* image_;
   hal::Address address_;
+  // The bit's byte in a byte area (the areas never move after construction), nullptr on the
+  // analog areas, which take ProcessImage's own path.
+  std::uint8_t* byte_ = nullptr;
+  std::uint8_t mask_ = 0;
 };
 
 /// A numeric operand (REAL, analog word, or an integer type read as a number) bound by
@@ -167,6 +173,18 @@ class ProcessImage {
   std::vector<std::uint8_t> bytes_[4];  // I, Q, M, V
   std::vector<double> analog_[2];       // AIW, AQW, indexed by byte address
   std::vector<ForcedValue> forced_;
+
+  friend class BitRef;
 };
+
+// The scan reads and writes its bits through these: inline, on the byte found at binding.
+inline bool BitRef::get() const { return byte_ ? (*byte_ & mask_) != 0 : image_->get_bit(address_); }
+inline void BitRef::set(bool on) {
+  // A force on any address may cover this bit: then the image's own path re-imposes it.
+  if (byte_ && image_->forced_.empty())
+    *byte_ = on ? static_cast<std::uint8_t>(*byte_ | mask_) : static_cast<std::uint8_t>(*byte_ & ~mask_);
+  else
+    image_->set_bit(address_, on);
+}
 
 }  // namespace rowfeed::firmware
