@@ -173,12 +173,14 @@ void SimBackend::configure() {
 
 void SimBackend::configure_substep(JsonReader& r) {
   double us = to_seconds(kDefaultSubstep) * 1e6;
-  if (!r.read("plant_substep_us", us, 1.0, 1000.0, "us")) return;
+  const bool given = r.read("plant_substep_us", us, 1.0, 1000.0, "us");
+  // The default is checked too: a stiffer machine.json can put it past the limit.
   const double stable_s = world_.machine().stable_substep_s();
   if (us * 1e-6 > kMaxSubstepOfStable * stable_s) {
-    char msg[200];
-    std::snprintf(msg, sizeof msg, "%g us is above %.1f of the belt axes' stability limit %.0f us (at most %.0f us)", us,
-                  kMaxSubstepOfStable, stable_s * 1e6, std::floor(kMaxSubstepOfStable * stable_s * 1e6));
+    char msg[240];
+    std::snprintf(msg, sizeof msg, "%g us%s is above %.1f of the belt axes' stability limit %.0f us (at most %.0f us)",
+                  us, given ? "" : " (the default)", kMaxSubstepOfStable, stable_s * 1e6,
+                  std::floor(kMaxSubstepOfStable * stable_s * 1e6));
     r.fail("plant_substep_us", msg);
   }
   substep_ = Duration{std::llround(us * 1e3)};  // the plant clock's whole nanoseconds

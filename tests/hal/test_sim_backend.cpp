@@ -187,6 +187,19 @@ TEST_CASE("init refuses a bad map and names the key", "[sim][backend]") {
     cfg["plant_substep_us"] = 293;
     CHECK_THAT(init_error(cfg), Contains("sim config: plant_substep_us: 293 us is above 0.6 of the belt axes' "
                                          "stability limit 488 us (at most 292 us)"));
+    // A belt ten times stiffer: the horizontal axis's limit drops to 0.269 ms, and the default
+    // 250 us is refused as well.
+    rowfeed::plant::MachineParams stiff;
+    stiff.horizontal.belt.belt_stiffness_n_per_m *= 10.0;
+    rowfeed::plant::World w(stiff, rowfeed::plant::SeedlingModels{}, std::make_unique<rowfeed::plant::AnalyticPlugModel>(),
+                            rowfeed::plant::WorldOptions{72, 1, 1, {}});
+    auto defaults = sim_config();
+    defaults.erase("plant_substep_us");
+    SimBackend on_stiff(symbols(), defaults, w);
+    const Status st = on_stiff.init();
+    CHECK(st.state == State::error);
+    CHECK_THAT(st.message, Contains("plant_substep_us: 250 us (the default) is above 0.6 of the belt axes' "
+                                    "stability limit 270 us (at most 161 us)"));
     for (const nlohmann::json& bad : {nlohmann::json(0), nlohmann::json(-250), nlohmann::json("250"),
                                       nlohmann::json(5000), nlohmann::json(nullptr)}) {
       INFO(bad.dump());
