@@ -481,3 +481,33 @@ TEST_CASE("DEM params: engine is reference or fast, anything else named") {
   CHECK(dem_params_from_json({{"engine", "reference"}}).engine == EngineKind::reference);
   CHECK_THROWS_WITH(dem_params_from_json({{"engine", "quick"}}, "p.json"), Catch::Contains("p.json: engine"));
 }
+
+TEST_CASE("wall pull-off: a root-free part f gives wall_pull_off_n (f + (1 - f) root binding)") {
+  DemParams p;
+  p.wall_pull_off_n = 0.1;
+  p.wall_pull_off_root_free_fraction = 0.0;  // sessions 1-11: all of it scales with the roots
+  CHECK(p.wall_pull_off_effective_n(0.3) == Approx(0.1 * 0.3));
+  CHECK(p.wall_pull_off_effective_n(-0.5) == 0.0);  // a negative binding counts as none
+  p.wall_pull_off_root_free_fraction = 0.7;
+  CHECK(p.wall_pull_off_effective_n(0.3) == Approx(0.1 * (0.7 + 0.3 * 0.3)));
+  CHECK(p.wall_pull_off_effective_n(0.0) == Approx(0.07));
+  CHECK(p.wall_pull_off_effective_n(2.0) == Approx(0.1 * (0.7 + 0.3 * 2.0)));
+  // A nominal plug keeps the calibrated pull-off whatever f (HU et al. 2022's pull-out).
+  for (double f : {0.0, 0.25, 0.5, 0.9, 1.0}) {
+    p.wall_pull_off_root_free_fraction = f;
+    CHECK(p.wall_pull_off_effective_n(1.0) == Approx(0.1));
+  }
+  p.wall_pull_off_root_free_fraction = 1.0;  // all of it substrate: no root dependence
+  CHECK(p.wall_pull_off_effective_n(0.25) == Approx(0.1));
+}
+
+TEST_CASE("DEM params: wall_pull_off_root_free_fraction read from 0 to 1 and bad values named") {
+  CHECK(dem_params_from_json({{"wall_pull_off_root_free_fraction", 0.4}}).wall_pull_off_root_free_fraction == 0.4);
+  CHECK(dem_params_from_json({{"wall_pull_off_root_free_fraction", 0}}).wall_pull_off_root_free_fraction == 0.0);
+  CHECK(dem_params_from_json({{"wall_pull_off_root_free_fraction", 1}}).wall_pull_off_root_free_fraction == 1.0);
+  for (const nlohmann::json& bad : {nlohmann::json(-0.1), nlohmann::json(1.5), nlohmann::json("half")}) {
+    CAPTURE(bad.dump());
+    CHECK_THROWS_WITH(dem_params_from_json({{"wall_pull_off_root_free_fraction", bad}}, "p.json"),
+                      Catch::Contains("p.json: wall_pull_off_root_free_fraction"));
+  }
+}

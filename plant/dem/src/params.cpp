@@ -1,5 +1,6 @@
 #include "plant/dem/params.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -38,6 +39,11 @@ double DemParams::r_min_mm(const CellGeometry& cell) const {
 double DemParams::moisture_factor(double moisture_pct) const {
   const double u = (moisture_pct - moisture_optimum_pct) / moisture_span_pct;
   return std::max(moisture_floor, 1.0 - u * u);
+}
+
+double DemParams::wall_pull_off_effective_n(double root_binding) const {
+  const double f = wall_pull_off_root_free_fraction;
+  return wall_pull_off_n * (f + (1.0 - f) * std::max(root_binding, 0.0));
 }
 
 double rayleigh_time_s(double radius_m, const Material& m) {
@@ -80,7 +86,7 @@ DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where
               "radius_min_mm", "expected_solid_fraction", "dt_fraction_of_rayleigh", "dt_s", "fill_dt_fraction_of_rayleigh", "inertia_scale", "rotational_inertia_scale",
               "skin_mm", "fill_fall_s", "fill_rest_s", "fill_overfill", "bond_gap_factor",
               "bond_probability", "bond_radius_factor", "bond_modulus_pa", "bond_shear_ratio",
-              "bond_tensile_pa", "bond_shear_pa", "bond_damping_ratio", "wall_adhesion_j_m3", "wall_pull_off_n", "moisture_optimum_pct",
+              "bond_tensile_pa", "bond_shear_pa", "bond_damping_ratio", "wall_adhesion_j_m3", "wall_pull_off_n", "wall_pull_off_root_free_fraction", "moisture_optimum_pct",
               "moisture_span_pct", "moisture_floor", "broken_mass_fraction",
               "lifted_mass_fraction", "needle_offset_y_mm", "needle_length_mm", "drop_open_s", "drop_max_s", "lift_clearance_mm"});
   read_material(r, "particle", p.particle);
@@ -127,6 +133,7 @@ DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where
   r.read("bond_damping_ratio", p.bond_damping_ratio, 0.0, 2.0);
   r.read("wall_adhesion_j_m3", p.wall_adhesion_j_m3, 0.0, 1e9);
   r.read("wall_pull_off_n", p.wall_pull_off_n, 0.0, 10.0);
+  r.read("wall_pull_off_root_free_fraction", p.wall_pull_off_root_free_fraction, 0.0, 1.0);
   r.read("moisture_optimum_pct", p.moisture_optimum_pct, 0.0, 100.0);
   r.read("moisture_span_pct", p.moisture_span_pct, 1.0, 200.0);
   r.read("moisture_floor", p.moisture_floor, 0.0, 1.0);

@@ -98,7 +98,7 @@ Engine make_engine(const PlugSetup& s, const std::vector<std::size_t>& order) {
   const Packing& pk = *s.packing;
   DemParams ep = s.params;
   ep.particle_cell.cohesion_j_m3 += s.params.wall_adhesion_j_m3 * std::max(s.seedling.root_binding, 0.0);
-  ep.particle_cell.pull_off_n += s.params.wall_pull_off_n * std::max(s.seedling.root_binding, 0.0);
+  ep.particle_cell.pull_off_n += s.params.wall_pull_off_effective_n(s.seedling.root_binding);
   Engine e(ep);
   e.set_cell(pk.cell);
   std::vector<double> x(pk.size()), y(pk.size()), z(pk.size()), r(pk.size());

@@ -135,10 +135,16 @@ struct DemParams {
   /// it sucks particles into the wall (equilibrium overlap ~0.17 mm at 3e5) and the pull-out
   /// becomes a steep, non-monotone function of it (docs/dem.md).
   double wall_adhesion_j_m3 = 0.0;
-  /// Roots stuck to the cell wall as a constant pull-off per particle-cell contact (EEPA's
-  /// f0 form), N, times root binding, during the pick only. Calibrated: nominal pull-out
-  /// ~2.0 N on the path of HU et al. 2022 (whose plugs pulled out at up to 2.443 N).
+  /// The substrate's and roots' adhesion to the cell wall as a constant pull-off per
+  /// particle-cell contact (EEPA's f0 form), N, during the pick only, at root binding 1: the
+  /// effective pull-off is wall_pull_off_effective_n(). Calibrated: nominal pull-out ~2.3 N on
+  /// the path of HU et al. 2022 (whose plugs pulled out at up to 2.443 N).
   double wall_pull_off_n = 0.1;
+  /// The part of wall_pull_off_n that does not scale with the roots (substrate sticks to
+  /// polystyrene whether or not roots reach the wall), f in [0, 1]: effective pull-off =
+  /// wall_pull_off_n * (f + (1 - f) * root_binding). 0 = all of it scales with the root binding
+  /// (sessions 1-11). A nominal plug (root binding 1) gets wall_pull_off_n whatever f.
+  double wall_pull_off_root_free_fraction = 0.0;
 
   // Moisture: SJKR k follows moisture as 1 - ((m - m_opt)/m_span)^2, floored (assumed law).
   double moisture_optimum_pct = 45.0;
@@ -166,6 +172,10 @@ struct DemParams {
   double r_max_mm(const CellGeometry& cell) const { return radius_ratio * r_min_mm(cell); }
   /// SJKR k scale for a substrate moisture, 0..1.
   double moisture_factor(double moisture_pct) const;
+  /// The wall pull-off per particle-cell contact of a plug of this root binding (negative
+  /// binding counts as 0), N: wall_pull_off_n * (f + (1 - f) * root_binding), f =
+  /// wall_pull_off_root_free_fraction. What a pick adds to particle_cell.pull_off_n.
+  double wall_pull_off_effective_n(double root_binding) const;
 };
 
 /// Rayleigh time, s: pi r sqrt(rho/G) / (0.1631 nu + 0.8766) (as LIGGGHTS check/timestep/gran).
