@@ -511,3 +511,46 @@ TEST_CASE("DEM params: wall_pull_off_root_free_fraction read from 0 to 1 and bad
                       Catch::Contains("p.json: wall_pull_off_root_free_fraction"));
   }
 }
+
+TEST_CASE("a poorly rooted plug stays in its cell when the wall pull-off does not scale with its roots") {
+  // Issue #17: rowfeed dem --depth 34 --clamp-start 4 --seed 1 --root-binding 0.25 (HU et al.
+  // 2022's path, the default 1139-particle plug; docs/dem.md, "Why S1 never happens"). With the
+  // pull-off scaled by the roots (f = 0) the weak plug's wall lets go and it comes out torn
+  // (S2, mass lost 0.278); with f = 1 the needles tear out through it and most of it stays in the
+  // cell (S1, mass lost 0.629). Two picks, about 10 s in Release.
+  static PackingCache cache;
+  PlugSetup s;
+  s.params.drop_open_s = 0.0;  // the outcome is decided before the drop
+  s.packing = cache.get(s.params, CellGeometry::for_tray(72), 1);
+  s.seedling.moisture_pct = 40.0;
+  s.seedling.root_binding = 0.25;
+  s.seedling.height_mm = 50.0;
+  s.seedling.seed = 1;
+  const plant::PickConditions c = hu2022_conditions(72, 34.0, 4.0);
+  s.params.wall_pull_off_root_free_fraction = 0.0;
+  const PickResult scaled = run_pick(s, c);
+  CHECK(scaled.lifted);
+  CHECK(scaled.broken);
+  s.params.wall_pull_off_root_free_fraction = 1.0;
+  const PickResult floor = run_pick(s, c);
+  CHECK_FALSE(floor.lifted);
+  CHECK(floor.mass_lost_fraction > 0.5);
+  CHECK(floor.pull_out_force_n > scaled.pull_out_force_n);  // the wall holds harder
+}
+
+TEST_CASE("config/dem_s1.json: the default plug with a wall pull-off that does not scale with the roots") {
+  std::ifstream in(std::string(ROWFEED_SOURCE_DIR) + "/config/dem_s1.json");
+  REQUIRE(in);
+  const DemParams s1 = dem_params_from_json(nlohmann::json::parse(in), "config/dem_s1.json");
+  const DemParams dflt;
+  CHECK(s1.wall_pull_off_root_free_fraction == 1.0);
+  CHECK(dflt.wall_pull_off_root_free_fraction == 0.0);  // the default keeps sessions 1-11's scaling
+  // A nominal plug: the same pull-off (so HU et al. 2022's calibrated pull-out) and the same plug.
+  CHECK(s1.wall_pull_off_effective_n(1.0) == dflt.wall_pull_off_effective_n(1.0));
+  CHECK(s1.wall_pull_off_n == dflt.wall_pull_off_n);
+  CHECK(s1.target_particles == dflt.target_particles);
+  CHECK(s1.bond_tensile_pa == dflt.bond_tensile_pa);
+  // A poorly rooted plug (HU et al. 2022's pick failures): its wall holds as a nominal one's.
+  CHECK(s1.wall_pull_off_effective_n(0.3) == Approx(dflt.wall_pull_off_n));
+  CHECK(dflt.wall_pull_off_effective_n(0.3) == Approx(0.3 * dflt.wall_pull_off_n));
+}
