@@ -63,7 +63,7 @@ void finish(const sweep::Report& report, const Outputs& out) {
 }
 
 void list_parameters() {
-  std::printf("%-34s %-8s %-18s %-9s %s\n", "parameter", "unit", "range", "studies", "meaning");
+  std::printf("%-36s %-8s %-18s %-9s %s\n", "parameter", "unit", "range", "studies", "meaning");
   for (const auto& p : sweep::parameters()) {
     std::string range;
     if (!p.allowed.empty())
@@ -74,7 +74,7 @@ void list_parameters() {
       range = b;
     }
     const char* studies = p.in_cycle_test && p.in_pick ? "both" : p.in_pick ? "pick" : "cycletest";
-    std::printf("%-34s %-8s %-18s %-9s %s\n", p.name.c_str(), p.unit.c_str(), range.c_str(), studies, p.about.c_str());
+    std::printf("%-36s %-8s %-18s %-9s %s\n", p.name.c_str(), p.unit.c_str(), range.c_str(), studies, p.about.c_str());
   }
   for (sweep::Study st : {sweep::Study::cycle_test, sweep::Study::dem_pick}) {
     std::printf("\nresponses of --study %s (--response; the first is the default):\n", sweep::to_string(st));
