@@ -481,3 +481,76 @@ TEST_CASE("DEM params: engine is reference or fast, anything else named") {
   CHECK(dem_params_from_json({{"engine", "reference"}}).engine == EngineKind::reference);
   CHECK_THROWS_WITH(dem_params_from_json({{"engine", "quick"}}, "p.json"), Catch::Contains("p.json: engine"));
 }
+
+TEST_CASE("wall pull-off: a root-free part f gives wall_pull_off_n (f + (1 - f) root binding)") {
+  DemParams p;
+  p.wall_pull_off_n = 0.1;
+  p.wall_pull_off_root_free_fraction = 0.0;  // sessions 1-11: all of it scales with the roots
+  CHECK(p.wall_pull_off_effective_n(0.3) == Approx(0.1 * 0.3));
+  CHECK(p.wall_pull_off_effective_n(-0.5) == 0.0);  // a negative binding counts as none
+  p.wall_pull_off_root_free_fraction = 0.7;
+  CHECK(p.wall_pull_off_effective_n(0.3) == Approx(0.1 * (0.7 + 0.3 * 0.3)));
+  CHECK(p.wall_pull_off_effective_n(0.0) == Approx(0.07));
+  CHECK(p.wall_pull_off_effective_n(2.0) == Approx(0.1 * (0.7 + 0.3 * 2.0)));
+  // A nominal plug keeps the calibrated pull-off whatever f (HU et al. 2022's pull-out).
+  for (double f : {0.0, 0.25, 0.5, 0.9, 1.0}) {
+    p.wall_pull_off_root_free_fraction = f;
+    CHECK(p.wall_pull_off_effective_n(1.0) == Approx(0.1));
+  }
+  p.wall_pull_off_root_free_fraction = 1.0;  // all of it substrate: no root dependence
+  CHECK(p.wall_pull_off_effective_n(0.25) == Approx(0.1));
+}
+
+TEST_CASE("DEM params: wall_pull_off_root_free_fraction read from 0 to 1 and bad values named") {
+  CHECK(dem_params_from_json({{"wall_pull_off_root_free_fraction", 0.4}}).wall_pull_off_root_free_fraction == 0.4);
+  CHECK(dem_params_from_json({{"wall_pull_off_root_free_fraction", 0}}).wall_pull_off_root_free_fraction == 0.0);
+  CHECK(dem_params_from_json({{"wall_pull_off_root_free_fraction", 1}}).wall_pull_off_root_free_fraction == 1.0);
+  for (const nlohmann::json& bad : {nlohmann::json(-0.1), nlohmann::json(1.5), nlohmann::json("half")}) {
+    CAPTURE(bad.dump());
+    CHECK_THROWS_WITH(dem_params_from_json({{"wall_pull_off_root_free_fraction", bad}}, "p.json"),
+                      Catch::Contains("p.json: wall_pull_off_root_free_fraction"));
+  }
+}
+
+TEST_CASE("a poorly rooted plug stays in its cell when the wall pull-off does not scale with its roots") {
+  // Issue #17: rowfeed dem --depth 34 --clamp-start 4 --seed 1 --root-binding 0.25 (HU et al.
+  // 2022's path, the default 1139-particle plug; docs/dem.md, "Why S1 never happens"). With the
+  // pull-off scaled by the roots (f = 0) the weak plug's wall lets go and it comes out torn
+  // (S2, mass lost 0.278); with f = 1 the needles tear out through it and most of it stays in the
+  // cell (S1, mass lost 0.629). Two picks, about 10 s in Release.
+  static PackingCache cache;
+  PlugSetup s;
+  s.params.drop_open_s = 0.0;  // the outcome is decided before the drop
+  s.packing = cache.get(s.params, CellGeometry::for_tray(72), 1);
+  s.seedling.moisture_pct = 40.0;
+  s.seedling.root_binding = 0.25;
+  s.seedling.height_mm = 50.0;
+  s.seedling.seed = 1;
+  const plant::PickConditions c = hu2022_conditions(72, 34.0, 4.0);
+  s.params.wall_pull_off_root_free_fraction = 0.0;
+  const PickResult scaled = run_pick(s, c);
+  CHECK(scaled.lifted);
+  CHECK(scaled.broken);
+  s.params.wall_pull_off_root_free_fraction = 1.0;
+  const PickResult floor = run_pick(s, c);
+  CHECK_FALSE(floor.lifted);
+  CHECK(floor.mass_lost_fraction > 0.5);
+  CHECK(floor.pull_out_force_n > scaled.pull_out_force_n);  // the wall holds harder
+}
+
+TEST_CASE("config/dem_s1.json: the default plug with a wall pull-off that does not scale with the roots") {
+  std::ifstream in(std::string(ROWFEED_SOURCE_DIR) + "/config/dem_s1.json");
+  REQUIRE(in);
+  const DemParams s1 = dem_params_from_json(nlohmann::json::parse(in), "config/dem_s1.json");
+  const DemParams dflt;
+  CHECK(s1.wall_pull_off_root_free_fraction == 1.0);
+  CHECK(dflt.wall_pull_off_root_free_fraction == 0.0);  // the default keeps sessions 1-11's scaling
+  // A nominal plug: the same pull-off (so HU et al. 2022's calibrated pull-out) and the same plug.
+  CHECK(s1.wall_pull_off_effective_n(1.0) == dflt.wall_pull_off_effective_n(1.0));
+  CHECK(s1.wall_pull_off_n == dflt.wall_pull_off_n);
+  CHECK(s1.target_particles == dflt.target_particles);
+  CHECK(s1.bond_tensile_pa == dflt.bond_tensile_pa);
+  // A poorly rooted plug (HU et al. 2022's pick failures): its wall holds as a nominal one's.
+  CHECK(s1.wall_pull_off_effective_n(0.3) == Approx(dflt.wall_pull_off_n));
+  CHECK(dflt.wall_pull_off_effective_n(0.3) == Approx(0.3 * dflt.wall_pull_off_n));
+}
