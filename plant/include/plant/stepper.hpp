@@ -56,7 +56,8 @@ class Stepper {
  public:
   using Params = StepperParams;
   explicit Stepper(Params p);
-  /// Advance dt_s (explicit drift-kick-drift sub-step, dt <= ~0.2 ms; dt > 0).
+  /// Advance dt_s (explicit drift-kick-drift sub-step, dt > 0; stable up to
+  /// DriveAxisParams::stable_substep_s() on a belt axis, ~0.5 ms with the shipped machine).
   const StepperState& step(double dt_s, const StepperInputs& in);
   const StepperState& state() const { return state_; }
   const Params& params() const { return p_; }
