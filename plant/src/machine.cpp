@@ -207,6 +207,24 @@ double Machine::stable_substep_s() const {
 
 void Machine::idle(double dt_s, int n) {
   for (int i = 0; i < n; ++i) state_.t_s += dt_s;
+  // The switches are told the positions held until now, so that an edge after the batch is
+  // interpolated from here, not from the batch's start.
+  step_switches(state_.t_s);
+}
+
+void Machine::step_switches(double t) {
+  Sensors& s = state_.sensors;
+  const double travel = spread_.state().travel_mm;
+  s.h_home = h_home_.step(t, state_.horizontal.position_mm);
+  s.h_end = h_end_.step(t, state_.horizontal.position_mm);
+  s.v_home = v_home_.step(t, state_.vertical.position_mm);
+  s.v_low = v_low_.step(t, state_.vertical.position_mm);
+  s.rod_retracted = rod_retracted_.step(t, state_.rod.rod_mm);
+  s.rod_extended = rod_extended_.step(t, state_.rod.rod_mm);
+  s.spread_gathered = spread_gathered_.step(t, travel);
+  s.spread_open = spread_open_.step(t, travel);
+  s.tray_present = tray_present_.step(t, state_.tray.present_gap_mm);
+  s.tray_indexed = tray_indexed_.step(t, state_.tray.stop_gap_mm);
 }
 
 void Machine::update_claw_pose() {
@@ -249,18 +267,8 @@ const MachineState& Machine::step(double dt_s, const MachineCommands& cmd) {
   state_.t_s = t;
   update_claw_pose();
 
+  step_switches(t);
   Sensors& s = state_.sensors;
-  const double travel = spread_.state().travel_mm;
-  s.h_home = h_home_.step(t, state_.horizontal.position_mm);
-  s.h_end = h_end_.step(t, state_.horizontal.position_mm);
-  s.v_home = v_home_.step(t, state_.vertical.position_mm);
-  s.v_low = v_low_.step(t, state_.vertical.position_mm);
-  s.rod_retracted = rod_retracted_.step(t, state_.rod.rod_mm);
-  s.rod_extended = rod_extended_.step(t, state_.rod.rod_mm);
-  s.spread_gathered = spread_gathered_.step(t, travel);
-  s.spread_open = spread_open_.step(t, travel);
-  s.tray_present = tray_present_.step(t, state_.tray.present_gap_mm);
-  s.tray_indexed = tray_indexed_.step(t, state_.tray.stop_gap_mm);
   double pot = state_.rod.rod_mm;
   if (p_.pot_noise_mm > 0.0) pot += (2.0 * noise_.uniform() - 1.0) * p_.pot_noise_mm;
   s.rod_pot_mm = pot_fault_.active(t) ? 0.0 : pot;

@@ -130,6 +130,8 @@ class Machine {
   double cup_lateral_mm(int claw) const { return claw * p_.spread.cup_pitch_mm; }
 
  private:
+  /// The ten switches at time t_s on the present positions, into state_.sensors.
+  void step_switches(double t_s);
   void update_claw_pose();
   Params p_;
   TrayLayout layout_;
