@@ -169,22 +169,36 @@ ProductionResult run_production(const ConfigFolder& config, const ProductionOpti
   LogIdentity id{opt.world.tray_cells, opt.world.trays, opt.world.seed, opt.world.plug, backend.hal, {},
                  backend.hal == "sim" ? config_digest(config) : "-", {}};
   for (const std::string& f : opt.world.faults) id.faults += (id.faults.empty() ? "" : ";") + f;
-  std::string cold_image;
-  {
-    // The program's retained layout and a cold start's image, from a program that never runs.
-    Rig probe_rig(config, opt.world, BackendChoice{});
-    sequences::FeederProgram probe(file_recipe, probe_rig.image(), probe_rig.io(), probe_rig.alarms(), 1);
-    probe.set_recipe_source(recipe_text);
-    id.retained_layout = probe.retained().layout();
-    cold_image = probe.retained().image();
-    if (opt.before_start) opt.before_start(probe);
-  }
+  // The program's retained layout and a cold start's image, from a program that never runs.
+  auto probe_rig = std::make_unique<Rig>(config, opt.world, BackendChoice{});
+  auto probe = std::make_unique<sequences::FeederProgram>(file_recipe, probe_rig->image(), probe_rig->io(),
+                                                          probe_rig->alarms(), opt.world.trays);
+  probe->set_recipe_source(recipe_text);
+  id.retained_layout = probe->retained().layout();
+  const std::string cold_image = probe->retained().image();
+  if (opt.before_start) opt.before_start(*probe);
   ProductionLog log(opt.log_path, id, opt.cold);
   const std::optional<RetainedCommit> last = log.retained();
   ProductionResult res;
   res.warm = !opt.cold && last.has_value();
   if (res.warm && !opt.recipe_file.empty())
     throw ConfigError("--recipe: a warm start runs the recipe its retained data holds (--cold starts anew)");
+  if (res.warm) {
+    // A run that had finished is not started again (that would only add an empty controller
+    // start to its log); an image this program cannot take is refused before any replay.
+    probe->warm_restart(last->image);
+    if (probe->finished()) {
+      res.already_finished = res.finished = true;
+      res.segment = last->segment;
+      res.rows_done = probe->counters().rows;
+      res.rows_interrupted = probe->counters().interrupted_rows;
+      res.trays_done = probe->counters().trays;
+      res.sim_s = static_cast<double>(last->sim_ns) * 1e-9;
+      return res;
+    }
+  }
+  probe.reset();
+  probe_rig.reset();
 
   backend.keep_plant_world = res.warm;
   Rig rig(config, opt.world, backend);

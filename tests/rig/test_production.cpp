@@ -117,6 +117,28 @@ TEST_CASE("a run stopped mid-row continues from its last commit on the same simu
   }
 }
 
+TEST_CASE("a finished run started again is not run: the file is left byte for byte", "[production]") {
+  const fs::path file = fresh_file("finished.db");
+  const auto first = rig::run_production(test::config(), options(file));
+  REQUIRE(first.finished);
+  REQUIRE_FALSE(first.already_finished);
+  const std::string before = bytes(file);
+  int scans = 0;
+  auto o = options(file);
+  o.after_scan = [&scans](hal::Duration, const sequences::FeederProgram&) { ++scans; };
+  const auto again = rig::run_production(test::config(), o);
+  CHECK(again.warm);
+  CHECK(again.already_finished);
+  CHECK(again.finished);
+  CHECK(scans == 0);
+  CHECK(again.segment == first.segment);
+  CHECK(again.rows_done == first.rows_done);
+  CHECK(again.trays_done == 2);
+  CHECK(again.sim_s == Approx(first.sim_s).margin(1e-9));
+  CHECK(bytes(file) == before);
+  CHECK(rig::read_production_log(file.string()).segments.size() == 1);
+}
+
 TEST_CASE("a commit cut short is rolled back whole, and the run goes on from the one before", "[production]") {
   const fs::path f = fresh_file("commit.db");
   auto o = options(f);

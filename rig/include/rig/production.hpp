@@ -51,6 +51,7 @@ struct ProductionResult {
   std::uint64_t replayed_scans = 0;
   int rows_done = 0, rows_interrupted = 0, trays_done = 0;
   bool finished = false;
+  bool already_finished = false;  ///< warm: the file's run had finished; nothing was run or written
   int commits = 0;
   double sim_s = 0;
   std::optional<std::string> alarm;  ///< NAME: text of the alarm that stopped the run

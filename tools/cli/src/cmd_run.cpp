@@ -289,6 +289,12 @@ int run_production(const RunOptions& o) {
   } catch (const firmware::RetainError& e) {
     throw ConfigError(o.retain + ": " + e.what() + "; it is left as it is (--cold starts anew)");
   }
+  if (r.already_finished) {
+    std::printf("production run, log %s: finished at controller start %d (%d rows done, %d interrupted, %d tray(s) "
+                "done, simulated time %.3f s); nothing to continue, the file is left as it is (--cold starts anew)\n",
+                o.retain.c_str(), r.segment, r.rows_done, r.rows_interrupted, r.trays_done, r.sim_s);
+    return 0;
+  }
   std::printf("production run, log %s: %s start %d", o.retain.c_str(), r.warm ? "warm" : "cold", r.segment);
   if (r.replayed_segments > 0)
     std::printf(" (the simulated machine replayed through %d controller start(s), %llu scans)", r.replayed_segments,
