@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <type_traits>
 
 namespace rowfeed::plant::dem {
 
@@ -63,6 +64,7 @@ inline Vec3 capped_spring_force(Vec3& sh, double kt, double gt, Vec3 vt, double 
 
 // Touching particle pairs gathered for pair_kernel(): inputs, then what it writes.
 struct PairBatch {
+  using Real = double;
   static constexpr int kLanes = 64;
   std::size_t k[kLanes];  // index in the neighbour list
   int i[kLanes], j[kLanes];
@@ -181,6 +183,7 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel_hy
 
 // A block of consecutive bonds' changing inputs for bond_kernel(), and its results.
 struct BondBatch {
+  using Real = double;
   static constexpr int kLanes = 64;
   // In: separation i - j (m), radius-weighted spin sum (m/s), relative velocity (m/s), shear
   // spring (m, in and out).
@@ -342,6 +345,7 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void wall_kernel_hy
 // rounded to float, so no float subtraction loses the small overlap or stretch.
 
 struct PairBatchF {
+  using Real = float;
   static constexpr int kLanes = 64;
   std::size_t k[kLanes];
   int i[kLanes], j[kLanes];
@@ -461,6 +465,7 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void pair_kernel_f_
 }
 
 struct BondBatchF {
+  using Real = float;
   static constexpr int kLanes = 64;
   // In: separation i - j (m), dd = d^2 - L0^2 (m^2), radius-weighted spin sum, relative
   // velocity, shear spring (in and out).
@@ -985,13 +990,13 @@ void Engine::compute_forces() {
   // particle) order.
   clear_forces();
   if (params_.engine == EngineKind::fast) {
-    if (hys_) pair_forces_fast<true>();
-    else pair_forces_fast<false>();
-    bond_forces_fast();
+    if (hys_) pair_forces<PairBatchF, true>();
+    else pair_forces<PairBatchF, false>();
+    bond_forces<BondBatchF>();
   } else {
-    if (hys_) pair_forces<true>();
-    else pair_forces<false>();
-    bond_forces();
+    if (hys_) pair_forces<PairBatch, true>();
+    else pair_forces<PairBatch, false>();
+    bond_forces<BondBatch>();
   }
   obj_force_.assign(planes_.size() + capsules_.size(), Vec3{});
   WallGather walls(*this);
@@ -1021,9 +1026,13 @@ void Engine::clear_forces() {
 // Particle-particle contacts: the list is walked once, clearing the pairs apart and
 // gathering the touching ones into a batch; the batch's forces are computed lane by lane in
 // a loop the compiler vectorises, then summed into the particles in list order, so the sums
-// (and every bit of the result) are those of a pair-by-pair loop.
-template <bool Hys>
+// (and every bit of the result) are those of a pair-by-pair loop. Batch is PairBatch (the
+// reference's double kernel) or PairBatchF (the fast engine's float kernel, whose inputs are
+// rounded to float only after the gather has formed them in double).
+template <class Batch, bool Hys>
 void Engine::pair_forces() {
+  using Real = typename Batch::Real;
+  constexpr bool kFloat = std::is_same_v<Real, float>;
   const std::size_t n = r.size();
   // Local views: the stores into the force sums cannot alias the state, so the compiler keeps
   // the data pointers and i's values in registers instead of reloading them every pair.
@@ -1065,11 +1074,16 @@ void Engine::pair_forces() {
   double* __restrict psh = shear_.data();
   double* __restrict pfn = pair_fn_.data();
   double* __restrict pov = pair_ov_.data();
-  PairBatch bt;  // ~19 kB on the stack, filled before it is read
+  Batch bt;  // ~19 kB (double) on the stack, filled before it is read
   int lanes = 0;
   auto flush = [&] {
-    if constexpr (Hys) pair_kernel_hys(bt, lanes, law);
-    else pair_kernel(bt, lanes, law);
+    if constexpr (kFloat) {
+      if constexpr (Hys) pair_kernel_f_hys(bt, lanes, law);
+      else pair_kernel_f(bt, lanes, law);
+    } else {
+      if constexpr (Hys) pair_kernel_hys(bt, lanes, law);
+      else pair_kernel(bt, lanes, law);
+    }
     for (int l = 0; l < lanes; ++l) {
       const std::size_t k = bt.k[l];
       const auto i = static_cast<std::size_t>(bt.i[l]), j = static_cast<std::size_t>(bt.j[l]);
@@ -1079,13 +1093,15 @@ void Engine::pair_forces() {
       psh[3 * k] = bt.shx[l];
       psh[3 * k + 1] = bt.shy[l];
       psh[3 * k + 2] = bt.shz[l];
-      pfx[i] += bt.fx[l]; pfy[i] += bt.fy[l]; pfz[i] += bt.fz[l];
-      pfx[j] -= bt.fx[l]; pfy[j] -= bt.fy[l]; pfz[j] -= bt.fz[l];
+      const double ffx = bt.fx[l], ffy = bt.fy[l], ffz = bt.fz[l];
+      pfx[i] += ffx; pfy[i] += ffy; pfz[i] += ffz;
+      pfx[j] -= ffx; pfy[j] -= ffy; pfz[j] -= ffz;
       ptx[i] += bt.tix[l]; pty[i] += bt.tiy[l]; ptz[i] += bt.tiz[l];
       ptx[j] += bt.tjx[l]; pty[j] += bt.tjy[l]; ptz[j] += bt.tjz[l];
     }
     lanes = 0;
   };
+  const auto put = [](double v) { return static_cast<Real>(v); };
   for (std::size_t i = 0; i < n; ++i) {
     const double xi = px[i], yi = py[i], zi = pz[i], ri = pr[i];
     for (std::size_t k = off[i]; k < off[i + 1]; ++k) {
@@ -1094,7 +1110,8 @@ void Engine::pair_forces() {
       const double d2 = dx * dx + dy * dy + dz * dz;
       const double rj = pr[j];
       const double rs = ri + rj;
-      if (d2 >= rs * rs) {
+      const double gap2 = rs * rs - d2;  // the float kernel's overlap input
+      if (kFloat ? !(gap2 > 0.0) : d2 >= rs * rs) {
         psh[3 * k] = psh[3 * k + 1] = psh[3 * k + 2] = 0.0;
         pfn[k] = 0.0;
         pov[k] = 0.0;
@@ -1105,27 +1122,32 @@ void Engine::pair_forces() {
       bt.k[l] = k;
       bt.i[l] = static_cast<int>(i);
       bt.j[l] = static_cast<int>(j);
-      bt.dx[l] = dx; bt.dy[l] = dy; bt.dz[l] = dz; bt.d2[l] = d2;
-      bt.ri[l] = ri; bt.rj[l] = rj;
-      bt.vx[l] = pvx[i] - pvx[j]; bt.vy[l] = pvy[i] - pvy[j]; bt.vz[l] = pvz[i] - pvz[j];
-      bt.wsx[l] = ri * pwx[i] + rj * pwx[j];
-      bt.wsy[l] = ri * pwy[i] + rj * pwy[j];
-      bt.wsz[l] = ri * pwz[i] + rj * pwz[j];
-      bt.wrx[l] = pwx[i] - pwx[j]; bt.wry[l] = pwy[i] - pwy[j]; bt.wrz[l] = pwz[i] - pwz[j];
-      bt.shx[l] = psh[3 * k]; bt.shy[l] = psh[3 * k + 1]; bt.shz[l] = psh[3 * k + 2];
-      bt.reff[l] = preff[k];
-      bt.damp[l] = pdamp[k];
-      bt.ieff[l] = 1.0 / (pinv_i[i] + pinv_i[j]);
-      if constexpr (Hys) bt.dmax[l] = pdmax[k];
-      if (lanes == PairBatch::kLanes) flush();
+      bt.dx[l] = put(dx); bt.dy[l] = put(dy); bt.dz[l] = put(dz); bt.d2[l] = put(d2);
+      if constexpr (kFloat) bt.gap2[l] = put(gap2);
+      bt.ri[l] = put(ri); bt.rj[l] = put(rj);
+      bt.vx[l] = put(pvx[i] - pvx[j]); bt.vy[l] = put(pvy[i] - pvy[j]); bt.vz[l] = put(pvz[i] - pvz[j]);
+      bt.wsx[l] = put(ri * pwx[i] + rj * pwx[j]);
+      bt.wsy[l] = put(ri * pwy[i] + rj * pwy[j]);
+      bt.wsz[l] = put(ri * pwz[i] + rj * pwz[j]);
+      bt.wrx[l] = put(pwx[i] - pwx[j]); bt.wry[l] = put(pwy[i] - pwy[j]); bt.wrz[l] = put(pwz[i] - pwz[j]);
+      bt.shx[l] = put(psh[3 * k]); bt.shy[l] = put(psh[3 * k + 1]); bt.shz[l] = put(psh[3 * k + 2]);
+      bt.reff[l] = put(preff[k]);
+      bt.damp[l] = put(pdamp[k]);
+      bt.ieff[l] = put(1.0 / (pinv_i[i] + pinv_i[j]));
+      if constexpr (Hys) bt.dmax[l] = put(pdmax[k]);
+      if (lanes == Batch::kLanes) flush();
     }
   }
   if (lanes > 0) flush();
 }
 
 // Bonds: normal and shear springs with damping; break on tensile or shear stress. Batched
-// like the contacts: gathered in bond order, computed by bond_kernel(), applied in order.
+// like the contacts: gathered in bond order, computed by bond_kernel() (BondBatch) or
+// bond_kernel_f() (BondBatchF), applied in order.
+template <class Batch>
 void Engine::bond_forces() {
+  using Real = typename Batch::Real;
+  constexpr bool kFloat = std::is_same_v<Real, float>;
   const double* __restrict px = x.data();
   const double* __restrict py = y.data();
   const double* __restrict pz = z.data();
@@ -1144,204 +1166,33 @@ void Engine::bond_forces() {
   double* __restrict ptz = tz.data();
   // Blocks of consecutive bonds: the kernel reads the bonds' constants in place; a dead bond
   // is computed with the rest and its result dropped.
-  BondBatch bb;  // filled before it is read
-  double* __restrict pb_us = b_us_.data();
-  const std::size_t nbonds = b_i_.size();
-  for (std::size_t b0 = 0; b0 < nbonds; b0 += BondBatch::kLanes) {
-    const int count = static_cast<int>(std::min<std::size_t>(BondBatch::kLanes, nbonds - b0));
-    for (int l = 0; l < count; ++l) {
-      const std::size_t b = b0 + static_cast<std::size_t>(l);
-      const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
-      const double ri = pr[i], rj = pr[j];
-      bb.dx[l] = px[i] - px[j]; bb.dy[l] = py[i] - py[j]; bb.dz[l] = pz[i] - pz[j];
-      bb.wsx[l] = ri * pwx[i] + rj * pwx[j];
-      bb.wsy[l] = ri * pwy[i] + rj * pwy[j];
-      bb.wsz[l] = ri * pwz[i] + rj * pwz[j];
-      bb.vx[l] = pvx[i] - pvx[j]; bb.vy[l] = pvy[i] - pvy[j]; bb.vz[l] = pvz[i] - pvz[j];
-      bb.usx[l] = pb_us[3 * b]; bb.usy[l] = pb_us[3 * b + 1]; bb.usz[l] = pb_us[3 * b + 2];
-    }
-    const BondConsts bc{b_len0_.data() + b0, b_kn_.data() + b0, b_ks_.data() + b0,
-                        b_gn_.data() + b0, b_gs_.data() + b0, b_area_.data() + b0,
-                        b_sig_.data() + b0, b_tau_.data() + b0, b_fn_safe_.data() + b0,
-                        b_fs2_safe_.data() + b0};
-    bond_kernel(bb, bc, count, dt_);
-    for (int l = 0; l < count; ++l) {
-      const std::size_t b = b0 + static_cast<std::size_t>(l);
-      if (!b_alive_[b]) continue;
-      if (bb.broken[l]) {
-        b_alive_[b] = 0;
-        ++bonds_broken_;
-        continue;
-      }
-      const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
-      pb_us[3 * b] = bb.usx[l];
-      pb_us[3 * b + 1] = bb.usy[l];
-      pb_us[3 * b + 2] = bb.usz[l];
-      pfx[i] += bb.fx[l]; pfy[i] += bb.fy[l]; pfz[i] += bb.fz[l];
-      pfx[j] -= bb.fx[l]; pfy[j] -= bb.fy[l]; pfz[j] -= bb.fz[l];
-      const double ri = pr[i], rj = pr[j];
-      ptx[i] -= ri * bb.cx[l]; pty[i] -= ri * bb.cy[l]; ptz[i] -= ri * bb.cz[l];
-      ptx[j] -= rj * bb.cx[l]; pty[j] -= rj * bb.cy[l]; ptz[j] -= rj * bb.cz[l];
-    }
-  }
-}
-
-// pair_forces() with the float kernel (EngineKind::fast); the same walk, order and sums.
-template <bool Hys>
-void Engine::pair_forces_fast() {
-  const std::size_t n = r.size();
-  const double* __restrict px = x.data();
-  const double* __restrict py = y.data();
-  const double* __restrict pz = z.data();
-  const double* __restrict pvx = vx.data();
-  const double* __restrict pvy = vy.data();
-  const double* __restrict pvz = vz.data();
-  const double* __restrict pwx = wx.data();
-  const double* __restrict pwy = wy.data();
-  const double* __restrict pwz = wz.data();
-  const double* __restrict pr = r.data();
-  const double* __restrict pinv_i = inv_i.data();
-  double* __restrict pfx = fx.data();
-  double* __restrict pfy = fy.data();
-  double* __restrict pfz = fz.data();
-  double* __restrict ptx = tx.data();
-  double* __restrict pty = ty.data();
-  double* __restrict ptz = tz.data();
-  PairLawConsts law;
-  law.coh = pp_.cohesion_j_m3 * cohesion_scale_;
-  law.es = pp_.e_star_pa;
-  law.gs = pp_.g_star_pa;
-  law.damp_t_over_n = std::sqrt(4.0 * law.gs / law.es);
-  law.friction = pp_.friction;
-  law.rolling = pp_.rolling_friction;
-  law.dt = dt_;
-  law.k1_pre = pp_.k1_pre;
-  law.k2_ratio = pp_.k2_ratio;
-  law.plastic = 1.0 - 1.0 / pp_.k2_ratio;
-  // 2 zeta sqrt(m*) from the per-pair prefactor -2 sqrt(5/6) beta sqrt(2 E* m*).
-  law.zeta_damp = 2.0 * pp_.zeta / (-kDampPre * pp_.beta * std::sqrt(2.0 * pp_.e_star_pa));
-  double* __restrict pdmax = dmax_.data();
-  const std::size_t* __restrict off = nb_off_.data();
-  const int* __restrict nbj = nb_j_.data();
-  const double* __restrict preff = pair_reff_.data();
-  const double* __restrict pdamp = pair_damp_.data();
-  double* __restrict psh = shear_.data();
-  double* __restrict pfn = pair_fn_.data();
-  double* __restrict pov = pair_ov_.data();
-  PairBatchF bt;
-  int lanes = 0;
-  auto flush = [&] {
-    if constexpr (Hys) pair_kernel_f_hys(bt, lanes, law);
-    else pair_kernel_f(bt, lanes, law);
-    for (int l = 0; l < lanes; ++l) {
-      const std::size_t k = bt.k[l];
-      const auto i = static_cast<std::size_t>(bt.i[l]), j = static_cast<std::size_t>(bt.j[l]);
-      if constexpr (Hys) pdmax[k] = bt.dmax[l];
-      pfn[k] = bt.fn[l];
-      pov[k] = bt.ov[l];
-      psh[3 * k] = bt.shx[l];
-      psh[3 * k + 1] = bt.shy[l];
-      psh[3 * k + 2] = bt.shz[l];
-      const double ffx = bt.fx[l], ffy = bt.fy[l], ffz = bt.fz[l];
-      pfx[i] += ffx; pfy[i] += ffy; pfz[i] += ffz;
-      pfx[j] -= ffx; pfy[j] -= ffy; pfz[j] -= ffz;
-      ptx[i] += bt.tix[l]; pty[i] += bt.tiy[l]; ptz[i] += bt.tiz[l];
-      ptx[j] += bt.tjx[l]; pty[j] += bt.tjy[l]; ptz[j] += bt.tjz[l];
-    }
-    lanes = 0;
-  };
-  for (std::size_t i = 0; i < n; ++i) {
-    const double xi = px[i], yi = py[i], zi = pz[i], ri = pr[i];
-    for (std::size_t k = off[i]; k < off[i + 1]; ++k) {
-      const auto j = static_cast<std::size_t>(nbj[k]);
-      const double dx = xi - px[j], dy = yi - py[j], dz = zi - pz[j];
-      const double d2 = dx * dx + dy * dy + dz * dz;
-      const double rj = pr[j];
-      const double rs = ri + rj;
-      const double gap2 = rs * rs - d2;
-      if (!(gap2 > 0.0)) {
-        psh[3 * k] = psh[3 * k + 1] = psh[3 * k + 2] = 0.0;
-        pfn[k] = 0.0;
-        pov[k] = 0.0;
-        if constexpr (Hys) pdmax[k] = 0.0;
-        continue;
-      }
-      const int l = lanes++;
-      bt.k[l] = k;
-      bt.i[l] = static_cast<int>(i);
-      bt.j[l] = static_cast<int>(j);
-      bt.dx[l] = static_cast<float>(dx); bt.dy[l] = static_cast<float>(dy); bt.dz[l] = static_cast<float>(dz);
-      bt.d2[l] = static_cast<float>(d2);
-      bt.gap2[l] = static_cast<float>(gap2);
-      bt.ri[l] = static_cast<float>(ri); bt.rj[l] = static_cast<float>(rj);
-      bt.vx[l] = static_cast<float>(pvx[i] - pvx[j]);
-      bt.vy[l] = static_cast<float>(pvy[i] - pvy[j]);
-      bt.vz[l] = static_cast<float>(pvz[i] - pvz[j]);
-      bt.wsx[l] = static_cast<float>(ri * pwx[i] + rj * pwx[j]);
-      bt.wsy[l] = static_cast<float>(ri * pwy[i] + rj * pwy[j]);
-      bt.wsz[l] = static_cast<float>(ri * pwz[i] + rj * pwz[j]);
-      bt.wrx[l] = static_cast<float>(pwx[i] - pwx[j]);
-      bt.wry[l] = static_cast<float>(pwy[i] - pwy[j]);
-      bt.wrz[l] = static_cast<float>(pwz[i] - pwz[j]);
-      bt.shx[l] = static_cast<float>(psh[3 * k]);
-      bt.shy[l] = static_cast<float>(psh[3 * k + 1]);
-      bt.shz[l] = static_cast<float>(psh[3 * k + 2]);
-      bt.reff[l] = static_cast<float>(preff[k]);
-      bt.damp[l] = static_cast<float>(pdamp[k]);
-      bt.ieff[l] = static_cast<float>(1.0 / (pinv_i[i] + pinv_i[j]));
-      if constexpr (Hys) bt.dmax[l] = static_cast<float>(pdmax[k]);
-      if (lanes == PairBatchF::kLanes) flush();
-    }
-  }
-  if (lanes > 0) flush();
-}
-
-// bond_forces() with the float kernel (EngineKind::fast).
-void Engine::bond_forces_fast() {
-  const double* __restrict px = x.data();
-  const double* __restrict py = y.data();
-  const double* __restrict pz = z.data();
-  const double* __restrict pvx = vx.data();
-  const double* __restrict pvy = vy.data();
-  const double* __restrict pvz = vz.data();
-  const double* __restrict pwx = wx.data();
-  const double* __restrict pwy = wy.data();
-  const double* __restrict pwz = wz.data();
-  const double* __restrict pr = r.data();
-  double* __restrict pfx = fx.data();
-  double* __restrict pfy = fy.data();
-  double* __restrict pfz = fz.data();
-  double* __restrict ptx = tx.data();
-  double* __restrict pty = ty.data();
-  double* __restrict ptz = tz.data();
-  BondBatchF bb;
+  Batch bb;  // filled before it is read
   double* __restrict pb_us = b_us_.data();
   const double* __restrict plen0 = b_len0_.data();
+  const auto put = [](double v) { return static_cast<Real>(v); };
   const std::size_t nbonds = b_i_.size();
-  for (std::size_t b0 = 0; b0 < nbonds; b0 += BondBatchF::kLanes) {
-    const int count = static_cast<int>(std::min<std::size_t>(BondBatchF::kLanes, nbonds - b0));
+  for (std::size_t b0 = 0; b0 < nbonds; b0 += Batch::kLanes) {
+    const int count = static_cast<int>(std::min<std::size_t>(Batch::kLanes, nbonds - b0));
     for (int l = 0; l < count; ++l) {
       const std::size_t b = b0 + static_cast<std::size_t>(l);
       const auto i = static_cast<std::size_t>(b_i_[b]), j = static_cast<std::size_t>(b_j_[b]);
       const double ri = pr[i], rj = pr[j];
       const double dx = px[i] - px[j], dy = py[i] - py[j], dz = pz[i] - pz[j];
-      bb.dx[l] = static_cast<float>(dx); bb.dy[l] = static_cast<float>(dy); bb.dz[l] = static_cast<float>(dz);
-      bb.dd[l] = static_cast<float>(dx * dx + dy * dy + dz * dz - plen0[b] * plen0[b]);
-      bb.wsx[l] = static_cast<float>(ri * pwx[i] + rj * pwx[j]);
-      bb.wsy[l] = static_cast<float>(ri * pwy[i] + rj * pwy[j]);
-      bb.wsz[l] = static_cast<float>(ri * pwz[i] + rj * pwz[j]);
-      bb.vx[l] = static_cast<float>(pvx[i] - pvx[j]);
-      bb.vy[l] = static_cast<float>(pvy[i] - pvy[j]);
-      bb.vz[l] = static_cast<float>(pvz[i] - pvz[j]);
-      bb.usx[l] = static_cast<float>(pb_us[3 * b]);
-      bb.usy[l] = static_cast<float>(pb_us[3 * b + 1]);
-      bb.usz[l] = static_cast<float>(pb_us[3 * b + 2]);
+      bb.dx[l] = put(dx); bb.dy[l] = put(dy); bb.dz[l] = put(dz);
+      // The float kernel's stretch input, formed in double (no float cancellation).
+      if constexpr (kFloat) bb.dd[l] = put(dx * dx + dy * dy + dz * dz - plen0[b] * plen0[b]);
+      bb.wsx[l] = put(ri * pwx[i] + rj * pwx[j]);
+      bb.wsy[l] = put(ri * pwy[i] + rj * pwy[j]);
+      bb.wsz[l] = put(ri * pwz[i] + rj * pwz[j]);
+      bb.vx[l] = put(pvx[i] - pvx[j]); bb.vy[l] = put(pvy[i] - pvy[j]); bb.vz[l] = put(pvz[i] - pvz[j]);
+      bb.usx[l] = put(pb_us[3 * b]); bb.usy[l] = put(pb_us[3 * b + 1]); bb.usz[l] = put(pb_us[3 * b + 2]);
     }
     const BondConsts bc{b_len0_.data() + b0, b_kn_.data() + b0, b_ks_.data() + b0,
                         b_gn_.data() + b0, b_gs_.data() + b0, b_area_.data() + b0,
                         b_sig_.data() + b0, b_tau_.data() + b0, b_fn_safe_.data() + b0,
                         b_fs2_safe_.data() + b0};
-    bond_kernel_f(bb, bc, count, dt_);
+    if constexpr (kFloat) bond_kernel_f(bb, bc, count, dt_);
+    else bond_kernel(bb, bc, count, dt_);
     for (int l = 0; l < count; ++l) {
       const std::size_t b = b0 + static_cast<std::size_t>(l);
       if (!b_alive_[b]) continue;

@@ -145,12 +145,12 @@ class Engine {
   void compute_forces();
   // compute_forces() in parts, in the order they add to the sums.
   void clear_forces();  // gravity, no torque
-  template <bool Hys>
-  void pair_forces();   // particle-particle contacts (Hys: the hysteretic law)
+  // Particle-particle contacts and root bonds; Batch picks the kernels' precision (double for
+  // EngineKind::reference, float for fast), Hys the hysteretic law.
+  template <class Batch, bool Hys>
+  void pair_forces();
+  template <class Batch>
   void bond_forces();
-  template <bool Hys>
-  void pair_forces_fast();  // the same in single-precision kernels (EngineKind::fast)
-  void bond_forces_fast();
   struct WallGather;    // wall and needle contacts in touch, batched for the wall kernel
   void plane_forces(WallGather& g);
   void capsule_forces(WallGather& g);
