@@ -88,7 +88,7 @@ DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where
               "bond_probability", "bond_radius_factor", "bond_modulus_pa", "bond_shear_ratio",
               "bond_tensile_pa", "bond_shear_pa", "bond_damping_ratio", "wall_adhesion_j_m3", "wall_pull_off_n", "wall_pull_off_root_free_fraction", "moisture_optimum_pct",
               "moisture_span_pct", "moisture_floor", "broken_mass_fraction",
-              "lifted_mass_fraction", "needle_offset_y_mm", "needle_length_mm", "drop_open_s", "drop_max_s", "lift_clearance_mm"});
+              "lifted_mass_fraction", "needle_offset_y_mm", "needle_length_mm", "drop_open_s", "drop_max_s", "lift_clearance_mm", "approach_clearance_mm"});
   read_material(r, "particle", p.particle);
   read_material(r, "needle", p.needle);
   read_material(r, "cell", p.cell);
@@ -142,6 +142,7 @@ DemParams dem_params_from_json(const nlohmann::json& j, const std::string& where
   r.read("drop_open_s", p.drop_open_s, 0.0, 1.0);
   r.read("drop_max_s", p.drop_max_s, 0.001, 5.0);
   r.read("lift_clearance_mm", p.lift_clearance_mm, 0.0, 100.0);
+  r.read("approach_clearance_mm", p.approach_clearance_mm, 0.0, 20.0);
   r.read("needle_offset_y_mm", p.needle_offset_y_mm, 0.0, 30.0);
   r.read("needle_length_mm", p.needle_length_mm, 5.0, 500.0);
   return p;

@@ -181,6 +181,52 @@ void extend_lift(std::vector<plant::NeedleSample>& path, double lift_mm, double 
   }
 }
 
+// The needles start clear of the plug (DemParams::approach_clearance_mm). The plug's surface
+// is as rough as its particles: a few stand up to ~0.6 mm above top_mm (the 98th percentile of
+// z + r), and a needle placed with its tip at top_mm can start inside one, which it throws out
+// in the first steps (issue #17: 4-7 m/s on HU et al. 2022's path in two seeds of six). When the
+// needles' lowest points at the path's first pose (tip z less the needle radius: a needle leans
+// out going up) are below the highest particle top plus the clearance, the path gets an
+// approach in front: the first pose's gap, angle and lift with the tips raised by the
+// shortfall, descending to it along the needles' travel in a cubic (Hermite) blend that starts
+// and ends with the path's first descent speed v0, over raise / max(v0, entry speed). A path
+// already moving at the entry speed (the machine's) is so continued straight back at that
+// speed; one starting from rest (HU et al. 2022's) gets a STEP blend from rest at the entry
+// speed on average. The needles' velocity is continuous where the approach meets the path.
+// Returns the raise, mm (0: the path is left as it is), and the approach's length.
+double prepend_approach(std::vector<plant::NeedleSample>& path, double top_mm, double z_max_mm,
+                        double needle_r_mm, double clearance_mm, double entry_speed_mm_s,
+                        double& approach_s) {
+  approach_s = 0.0;
+  if (path.empty() || !(clearance_mm > 0.0)) return 0.0;
+  const plant::NeedleSample first = path.front();
+  const double lowest = top_mm - first.tip_depth_mm + first.lift_mm - needle_r_mm;
+  const double raise = z_max_mm + clearance_mm - lowest;
+  if (!(raise > 0.0)) return 0.0;
+  double v0 = 0.0;  // the path's first descent speed of the tips, mm/s
+  if (path.size() >= 2 && path[1].t_s > first.t_s)
+    v0 = std::max(0.0, ((path[1].tip_depth_mm - first.tip_depth_mm) - (path[1].lift_mm - first.lift_mm)) /
+                           (path[1].t_s - first.t_s));
+  const double v_mean = std::max(v0, entry_speed_mm_s > 0 ? entry_speed_mm_s : 280.0);
+  const double t_a = raise / v_mean;
+  const int k = std::max(2, static_cast<int>(std::ceil(t_a / 1e-3)));  // ~1 ms samples
+  std::vector<plant::NeedleSample> pre;
+  pre.reserve(static_cast<std::size_t>(k) + path.size());
+  for (int j = 0; j < k; ++j) {
+    const double u = static_cast<double>(j) / k;
+    const double h01 = u * u * (3.0 - 2.0 * u);               // 0 -> 1
+    const double h1 = u * (1.0 - u) * (1.0 - u) + u * u * (u - 1.0);  // h10 + h11: slope v0 at both ends
+    plant::NeedleSample s = first;
+    s.t_s = first.t_s - t_a + u * t_a;
+    s.tip_depth_mm = first.tip_depth_mm - raise + h01 * raise + h1 * t_a * v0;
+    pre.push_back(s);
+  }
+  pre.insert(pre.end(), path.begin(), path.end());
+  path.swap(pre);
+  approach_s = t_a;
+  return raise;
+}
+
 struct Pose {
   double depth_mm, gap_mm, angle_deg, lift_mm;
 };
@@ -383,8 +429,19 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
   const double needle_r = 0.5 * cond.needle_diameter_mm * 1e-3;
   for (int k = 0; k < 4; ++k) e.add_capsule(Capsule{{}, {}, needle_r, {}, true});
   const double dt = e.dt_s();
+  double z_max_mm = -1e30;  // the highest particle top
+  for (std::size_t i = 0; i < pk.size(); ++i) z_max_mm = std::max(z_max_mm, pk.z_mm[i] + pk.r_mm[i]);
+  double approach_s = 0.0;
+  const double raise_mm =
+      prepend_approach(path, top, z_max_mm, needle_r * 1e3, p.approach_clearance_mm,
+                       cond.insertion_speed_mm_s > 0 ? cond.insertion_speed_mm_s : 280.0, approach_s);
+  // Steps at path times (k0 + s + 1) dt: k0 = 0 without an approach, as before; with one, the
+  // step grid extended back (k0 < 0) to the approach's start.
+  const std::int64_t k0 =
+      raise_mm > 0 ? static_cast<std::int64_t>(std::floor(path.front().t_s / dt)) : 0;
+  const double t_start = static_cast<double>(k0) * dt;
   const double t_end = path.back().t_s;
-  const auto nsteps = static_cast<std::uint64_t>(std::ceil(t_end / dt));
+  const auto nsteps = static_cast<std::uint64_t>(static_cast<std::int64_t>(std::ceil(t_end / dt)) - k0);
   double t_grip = t_end;  // first time the arm lifts
   for (const auto& s : path)
     if (s.lift_mm > 0) {
@@ -401,10 +458,24 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
   double mass = 0.0;
   for (std::size_t i = 0; i < e.size(); ++i) mass += e.mass_kg(i);
 
+  res.approach_mm = raise_mm;
+  res.approach_s = approach_s;
+
   std::size_t cursor = 0;
   Vec3 a[4], b[4];
-  Pose q = pose_at(path, cursor, 0.0);
+  Pose q = pose_at(path, cursor, t_start);
   for (int k = 0; k < 4; ++k) needle_segment(q, k, top, p, a[k], b[k]);
+  res.needle_start_gap_mm = 1e30;
+  for (int k = 0; k < 4; ++k) {
+    const Vec3 ab = b[k] - a[k];
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      const Vec3 pt{e.x[i], e.y[i], e.z[i]};
+      const double tt = std::clamp(dot(pt - a[k], ab) / dot(ab, ab), 0.0, 1.0);
+      const Vec3 d = pt - (a[k] + tt * ab);
+      res.needle_start_gap_mm =
+          std::min(res.needle_start_gap_mm, (std::sqrt(dot(d, d)) - needle_r - e.r[i]) * 1e3);
+    }
+  }
   const std::size_t window = std::max<std::size_t>(1, static_cast<std::size_t>(1e-3 / dt));
   std::vector<double> ring(window, 0.0);
   double ring_sum = 0.0;
@@ -422,7 +493,7 @@ PickResult run_pick(const PlugSetup& setup, const plant::PickConditions& cond) {
     next_frame += setup.vtk_every_s;
   };
   for (std::uint64_t s = 0; s < nsteps; ++s) {
-    const double t1 = static_cast<double>(s + 1) * dt;
+    const double t1 = static_cast<double>(k0 + static_cast<std::int64_t>(s) + 1) * dt;
     q = pose_at(path, cursor, t1);
     place_needles(e, q, top, p, a);
     if (!sampled && t1 >= t_grip) {  // grip complete: the state Figs. 16-21 show

@@ -109,6 +109,9 @@ nlohmann::json result_json(const dem::PickResult& r) {
           {"neighbour_builds", r.neighbour_builds},
           {"entry_max_speed_mm_s", r.entry_max_speed_mm_s},
           {"entry_max_speed_t_s", r.entry_max_speed_t_s},
+          {"approach_mm", r.approach_mm},
+          {"approach_s", r.approach_s},
+          {"needle_start_gap_mm", r.needle_start_gap_mm},
           {"dt_s", r.dt_s},
           {"rayleigh_time_s", r.rayleigh_time_s},
           {"sim_time_s", r.sim_time_s},
@@ -306,6 +309,11 @@ void print_pick(const plant::PickConditions& c, const plant::Seedling& s, const 
               r.neighbour_builds);
   std::printf("  fastest particle while the needles enter and close: %.0f mm/s at %.1f ms\n", r.entry_max_speed_mm_s,
               r.entry_max_speed_t_s * 1e3);
+  if (r.approach_mm > 0)
+    std::printf("  approach: the needles start %.2f mm above the path's first pose, %.1f ms before it (nearest particle %.2f mm off)\n",
+                r.approach_mm, r.approach_s * 1e3, r.needle_start_gap_mm);
+  else
+    std::printf("  no approach: nearest particle %.2f mm off a needle at the start\n", r.needle_start_gap_mm);
 }
 
 // ---- bench ---------------------------------------------------------------------

@@ -158,6 +158,12 @@ struct DemParams {
   /// A path that ends with the plug's bottom still in the cell (the machine's ends as the
   /// tips leave the tray top) is lifted on until the bottom is this far above the rim; 0 = off.
   double lift_clearance_mm = 3.0;
+  /// The needles start clear of every particle: when a needle at the path's first pose would
+  /// come nearer than this to the plug's highest particle top (the surface is rough: a few
+  /// particles stand up to ~0.6 mm above top_mm, its 98th percentile), the pick begins with an
+  /// approach from straight above, tips this far above that top (run_pick); 0 = off (start at
+  /// the path's first pose, inside whatever stands there).
+  double approach_clearance_mm = 0.1;
 
   // Outcome.
   /// Mass lost above this -> broken (S2). Inside the gap of the bimodal mass lost of 70 machine

@@ -77,7 +77,14 @@ struct PickResult {
   /// Fastest particle while the needles enter and close (before the lift), mm/s: what the
   /// entering needles throw (a rebuild is due whenever a particle moves half the skin).
   double entry_max_speed_mm_s = 0.0;
-  double entry_max_speed_t_s = 0.0;  ///< when it was reached (from the pick's start)
+  double entry_max_speed_t_s = 0.0;  ///< when it was reached (path time: < 0 in the approach)
+  /// DemParams::approach_clearance_mm: how far above the path's first pose the needles began
+  /// (0: no approach), and the approach's length, s.
+  double approach_mm = 0.0;
+  double approach_s = 0.0;
+  /// Smallest gap between a needle's surface and a particle's at the pick's start, mm (< 0:
+  /// a needle starts inside a particle).
+  double needle_start_gap_mm = 0.0;
   double dt_s = 0.0;
   double rayleigh_time_s = 0.0;      ///< of the smallest particle
   double sim_time_s = 0.0;
