@@ -252,11 +252,16 @@ TEST_CASE("a needle moving into a free particle throws it off at (1 + e) times i
 TEST_CASE("spin inertia x3: the grip at 0.2 T_R is that of a twice finer step, physical spin is not") {
   // The spins the tangential springs drive are the plug's fastest modes (omega^2 3.2x the
   // normal modes'); under-resolved at 0.2 T_R they heat the packing, which then holds the
-  // needles with half the force. Summed over three bond draws of the small plug, so that no
-  // single draw's scatter decides the comparison.
-  auto grip = [](double spin_scale, double dt_fraction) {
+  // needles with less force. Summed over three bond draws of the small plug, so that no
+  // single draw's scatter decides the comparison. Session 13: most of the loss came from the
+  // needles' start inside particles (approach_clearance_mm = 0, the parent's start): grip
+  // 26.8 against 85.0 N at the finer step; with the approach (the default) physical spin at
+  // 0.2 T_R holds 60.2 against 72.2 N, and x3 87.0 (88.2 at the finer step).
+  double approach_mm = DemParams{}.approach_clearance_mm;
+  auto grip = [&approach_mm](double spin_scale, double dt_fraction) {
     PlugSetup s;
     s.params = small_plug();
+    s.params.approach_clearance_mm = approach_mm;
     s.params.rotational_inertia_scale = spin_scale;
     s.params.dt_fraction_of_rayleigh = dt_fraction;
     s.params.drop_open_s = 0.0;
@@ -270,10 +275,12 @@ TEST_CASE("spin inertia x3: the grip at 0.2 T_R is that of a twice finer step, p
     return sum;
   };
   const double fine = grip(1.0, 0.1);
-  CHECK(grip(1.0, 0.2) < 0.6 * fine);
   const double dflt = grip(DemParams{}.rotational_inertia_scale, DemParams{}.dt_fraction_of_rayleigh);
   CHECK(dflt > 0.75 * fine);
   CHECK(dflt < 1.3 * fine);
+  CHECK(grip(1.0, 0.2) < 0.9 * dflt);  // physical spin at 0.2 T_R: 0.69 x3's
+  approach_mm = 0.0;  // the needles start inside the particles standing above the top
+  CHECK(grip(1.0, 0.2) < 0.6 * grip(1.0, 0.1));
 }
 
 TEST_CASE("a settled packing: solid fraction in the random-packing band, same seed same bits") {
@@ -512,12 +519,15 @@ TEST_CASE("DEM params: wall_pull_off_root_free_fraction read from 0 to 1 and bad
   }
 }
 
-TEST_CASE("a poorly rooted plug stays in its cell when the wall pull-off does not scale with its roots") {
+TEST_CASE("a poorly rooted plug comes out torn or not at all when the wall pull-off does not scale with its roots") {
   // Issue #17: rowfeed dem --depth 34 --clamp-start 4 --seed 1 --root-binding 0.25 (HU et al.
   // 2022's path, the default 1139-particle plug; docs/dem.md, "Why S1 never happens"). With the
-  // pull-off scaled by the roots (f = 0) the weak plug's wall lets go and it comes out torn
-  // (S2, mass lost 0.278); with f = 1 the needles tear out through it and most of it stays in the
-  // cell (S1, mass lost 0.629). Two picks, about 10 s in Release.
+  // pull-off scaled by the roots (f = 0) the weak plug's wall lets go and it comes out (mass
+  // lost 0.194, pull-out 0.56 N); with f = 1 the wall holds it and the needles tear through it
+  // (mass lost 0.452, S2, pull-out 1.45 N). Session 12 had it stay in the cell (S1, mass lost
+  // 0.629) while the needles still started inside the particles standing above the plug's top
+  // (session 13: the approach); on the machine's deeper grip the weak plugs still stay (8 of 8,
+  // docs/dem.md). Two picks, about 10 s in Release.
   static PackingCache cache;
   PlugSetup s;
   s.params.drop_open_s = 0.0;  // the outcome is decided before the drop
@@ -530,12 +540,12 @@ TEST_CASE("a poorly rooted plug stays in its cell when the wall pull-off does no
   s.params.wall_pull_off_root_free_fraction = 0.0;
   const PickResult scaled = run_pick(s, c);
   CHECK(scaled.lifted);
-  CHECK(scaled.broken);
+  CHECK(scaled.mass_lost_fraction < 0.3);
   s.params.wall_pull_off_root_free_fraction = 1.0;
   const PickResult floor = run_pick(s, c);
-  CHECK_FALSE(floor.lifted);
-  CHECK(floor.mass_lost_fraction > 0.5);
-  CHECK(floor.pull_out_force_n > scaled.pull_out_force_n);  // the wall holds harder
+  CHECK((floor.broken || !floor.lifted));  // not lifted whole
+  CHECK(floor.mass_lost_fraction > 0.35);
+  CHECK(floor.pull_out_force_n > 2.0 * scaled.pull_out_force_n);  // the wall holds harder
 }
 
 TEST_CASE("config/dem_s1.json: the default plug with a wall pull-off that does not scale with the roots") {
@@ -553,4 +563,76 @@ TEST_CASE("config/dem_s1.json: the default plug with a wall pull-off that does n
   // A poorly rooted plug (HU et al. 2022's pick failures): its wall holds as a nominal one's.
   CHECK(s1.wall_pull_off_effective_n(0.3) == Approx(dflt.wall_pull_off_n));
   CHECK(dflt.wall_pull_off_effective_n(0.3) == Approx(0.3 * dflt.wall_pull_off_n));
+}
+
+TEST_CASE("the needles start clear of every particle: an approach from above the highest particle top") {
+  // Issue #17 (docs/dem.md, "The needles' start and what throws particles", session 13): HU et al.
+  // 2022's path starts with the tips at the plug's top (the 98th percentile of z + r), and on
+  // the default plug of seed 4 two needles started 1.00 and 0.85 mm inside particles standing
+  // above it, which they threw out at 7.5 m/s within four steps. With the approach the needles
+  // start above the highest particle top by the clearance: no particle is nearer than that to
+  // a needle (the capsules lie above the plane z = top + clearance, every particle below the
+  // top; 1e-9 mm for rounding). The fastest particle over the first 10 ms then stays below
+  // what a kinematic needle can throw: (1 + e) times its fastest tip speed, 1.6 x 1.5 x 280 mm/s
+  // = 672 mm/s (the approach's STEP blend peaks at 1.5 x its mean, the entry speed), with the
+  // roots' wall pull-off off: its onset at the start pulls particles resting on the wall in at
+  // up to ~1 m/s, which is not the needles' doing. The default plug, seed 4, 10 ms of the path:
+  // about 2 s in Release.
+  static PackingCache cache;
+  PlugSetup s;
+  s.params.drop_open_s = 0.0;
+  s.params.wall_pull_off_n = 0.0;
+  s.packing = cache.get(s.params, CellGeometry::for_tray(72), 4);
+  s.seedling.seed = 4;
+  plant::PickConditions c = hu2022_conditions(72, 34.0, 4.0);
+  std::vector<plant::NeedleSample> first;
+  for (const auto& q : c.path)
+    if (q.t_s <= 0.010) first.push_back(q);
+  c.path = first;
+
+  const PickResult with = run_pick(s, c);
+  CHECK(with.approach_mm > 0.0);
+  CHECK(with.approach_s == Approx(with.approach_mm / 280.0).epsilon(0.05));
+  CHECK(with.needle_start_gap_mm >= s.params.approach_clearance_mm - 1e-9);
+  CHECK(with.entry_max_speed_mm_s < 1.6 * 1.5 * 280.0);
+
+  s.params.approach_clearance_mm = 0.0;  // off: the path's first pose, as before session 13
+  const PickResult without = run_pick(s, c);
+  CHECK(without.approach_mm == 0.0);
+  CHECK(without.needle_start_gap_mm < -0.8);  // 1.00 mm inside a particle
+  CHECK(without.entry_max_speed_mm_s > 3000.0);
+  CHECK(without.entry_max_speed_t_s < 1e-4);  // in the first steps
+}
+
+TEST_CASE("the approach continues a moving path at its own speed and a path from rest in a STEP blend") {
+  // prepend_approach through run_pick's outputs: the approach's length is the raise over the
+  // larger of the path's first speed and the entry speed.
+  static PackingCache cache;
+  PlugSetup s;
+  s.params = small_plug();
+  s.params.drop_open_s = 0.0;
+  s.packing = cache.get(s.params, CellGeometry::for_tray(72), 7);
+  plant::PickConditions c = hu2022_conditions(72, 34.0, 4.0);
+  c.insertion_speed_mm_s = 200.0;
+  // A path already descending at 400 mm/s, tips at the plug's top at t = 0: the approach is
+  // that speed continued back.
+  c.path.clear();
+  for (int k = 0; k <= 5; ++k) {
+    plant::NeedleSample q;
+    q.t_s = 1e-3 * k;
+    q.tip_depth_mm = 0.4 * k;
+    q.tip_gap_mm = 23.91;
+    q.needle_angle_deg = 11.0;
+    c.path.push_back(q);
+  }
+  const PickResult moving = run_pick(s, c);
+  REQUIRE(moving.approach_mm > 0.0);
+  CHECK(moving.approach_s == Approx(moving.approach_mm / 400.0).epsilon(1e-9));
+  CHECK(moving.needle_start_gap_mm >= s.params.approach_clearance_mm - 1e-9);
+  // Already clear (the tips 10 mm above the top): no approach.
+  for (auto& q : c.path) q.tip_depth_mm -= 10.0;
+  const PickResult clear = run_pick(s, c);
+  CHECK(clear.approach_mm == 0.0);
+  CHECK(clear.approach_s == 0.0);
+  CHECK(clear.needle_start_gap_mm > 5.0);
 }
