@@ -33,7 +33,8 @@ endforeach()
 
 # Issue #17: the DEM validation harness's small set (4 HU et al. 2022 picks at depth 34 / clamp 4
 # and 4 machine picks at 24/min) through the reference and the fast engine; fails (exit 1) when
-# the fast engine's mean of an output is further from the reference's than its standard error.
+# the mean of the picks' paired differences (fast - reference) of an output is beyond
+# t(0.995, 7) of its standard error (docs/dem.md, Validation harness).
 add_test(NAME tools:dem_validate_small
          COMMAND $<TARGET_FILE:rowfeed> dem --validate --small --no-progress --threads 2)
 set_tests_properties(tools:dem_validate_small PROPERTIES TIMEOUT 600 PROCESSORS 2 LABELS "dem")

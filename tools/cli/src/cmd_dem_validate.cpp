@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <limits>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -62,6 +63,15 @@ MeanSe mean_se(const std::vector<double>& v) {
   for (double a : v) ss += (a - m.mean) * (a - m.mean);
   m.se = std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
   return m;
+}
+
+// Student's t at two-sided 99 % (0.995 quantile) for df = 1..30; the normal's beyond.
+double t_99(std::size_t df) {
+  static constexpr double kT[30] = {63.657, 9.925, 5.841, 4.604, 4.032, 3.707, 3.499, 3.355, 3.250, 3.169,
+                                    3.106,  3.055, 3.012, 2.977, 2.947, 2.921, 2.898, 2.878, 2.861, 2.845,
+                                    2.831,  2.819, 2.807, 2.797, 2.787, 2.779, 2.771, 2.763, 2.756, 2.750};
+  if (df == 0) return std::numeric_limits<double>::infinity();
+  return df <= 30 ? kT[df - 1] : 2.576;
 }
 
 // CPU seconds of the calling thread: on a machine shared with other jobs, a fairer measure
@@ -169,22 +179,37 @@ void run_dem_validate(const ValidateOptions& o) {
   const int particles = cases.empty() ? 0 : results[0].particles;
   std::printf("validation harness (%s set): %zu picks x 2 engines, %d particles (first pick), no drop phase\n",
               o.small ? "small" : "full", cases.size(), particles);
-  std::printf("pass: |fast - reference| <= the reference's standard error over all picks (lifted, broken: or one pick in N)\n\n");
-  std::printf("%-26s %-15s %21s %21s %10s %s\n", "group", "output", "reference", "fast", "fast-ref", "within se");
+  // The full set is judged as issue #17 asks: the fast engine within the reference's own
+  // seed-to-seed standard error. The small set (a CTest test) is too small for that: the two
+  // engines' picks of one case part chaotically, so their means over 8 picks are two
+  // realisations, and two realisations differ by more than one standard error about half the
+  // time (|N(0, 2)| > 1: 48 %). It is judged on the cases' paired differences instead: no
+  // systematic difference at the 1 % level (|mean| <= t(0.995, n - 1) x their standard error).
+  if (o.small)
+    std::printf("pass: the mean of the picks' paired differences fast - reference within t(0.995, n-1) x its standard "
+                "error over all picks (lifted, broken: or one pick in N)\n\n");
+  else
+    std::printf("pass: |fast - reference| <= the reference's standard error over all picks (lifted, broken: or one pick in N)\n\n");
+  std::printf("%-26s %-15s %21s %21s %10s %s\n", "group", "output", "reference", "fast", "fast-ref",
+              o.small ? "paired" : "within se");
   nlohmann::json jout;
   jout["set"] = o.small ? "small" : "full";
+  jout["rule"] = o.small ? "paired differences within t(0.995, n-1) x their standard error"
+                         : "within the reference's standard error";
   bool pass = true;
   auto report = [&](const std::string& name, const std::vector<std::size_t>& idx, bool gate) {
     nlohmann::json jg;
     for (int q = 0; q < kOutputs; ++q) {
-      std::vector<double> ref, fast;
+      std::vector<double> ref, fast, paired;
       for (std::size_t c : idx) {
         ref.push_back(outputs_of(results[2 * c])[static_cast<std::size_t>(q)]);
         fast.push_back(outputs_of(results[2 * c + 1])[static_cast<std::size_t>(q)]);
+        paired.push_back(fast.back() - ref.back());
       }
-      const MeanSe a = mean_se(ref), b = mean_se(fast);
+      const MeanSe a = mean_se(ref), b = mean_se(fast), d = mean_se(paired);
       const double diff = b.mean - a.mean;
-      const double tol = kProportion[q] ? std::max(a.se, 1.0 / static_cast<double>(idx.size())) : a.se;
+      const double bound = o.small ? t_99(idx.size() - 1) * d.se : a.se;
+      const double tol = kProportion[q] ? std::max(bound, 1.0 / static_cast<double>(idx.size())) : bound;
       // Rounding slack: equal means are within even a zero standard error.
       const bool ok = std::fabs(diff) <= tol + 1e-12 * std::max(1.0, std::fabs(a.mean));
       if (gate && !ok) pass = false;
@@ -194,7 +219,8 @@ void run_dem_validate(const ValidateOptions& o) {
       std::printf("%-26s %-15s %21s %21s %+10.3g %s\n", q == 0 ? name.c_str() : "", kOutputName[q], ra, fb, diff,
                   ok ? "yes" : (gate ? "NO" : "no"));
       jg[kOutputName[q]] = {{"reference_mean", a.mean}, {"reference_se", a.se}, {"fast_mean", b.mean},
-                            {"fast_se", b.se}, {"difference", diff}, {"within", ok}};
+                            {"fast_se", b.se}, {"difference", diff}, {"paired_se", d.se}, {"bound", tol},
+                            {"within", ok}};
     }
     jg["picks"] = idx.size();
     jout["groups"][name] = jg;
