@@ -151,6 +151,8 @@ std::vector<Parameter> make_parameters() {
   dem("dem.wall_pull_off_n", {"wall_pull_off_n"}, "N", 0, 10, "roots stuck to the cell wall: pull-off per contact");
   dem("dem.wall_pull_off_root_free_fraction", {"wall_pull_off_root_free_fraction"}, "", 0, 1,
       "part of the wall pull-off that does not scale with the root binding");
+  dem("dem.approach_clearance_mm", {"approach_clearance_mm"}, "mm", 0, 20,
+      "needles start this far above the highest particle top (0: at the path's first pose)");
   dem("dem.bond_probability", {"bond_probability"}, "", 0, 1, "root bonds made in the densest root zone");
   dem("dem.bond_tensile_pa", {"bond_tensile_pa"}, "Pa", 0, 1e9, "root bond tensile strength");
   dem("dem.bond_shear_pa", {"bond_shear_pa"}, "Pa", 0, 1e9, "root bond shear strength");
