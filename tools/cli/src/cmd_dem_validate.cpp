@@ -65,12 +65,11 @@ MeanSe mean_se(const std::vector<double>& v) {
   return m;
 }
 
-// Student's t at two-sided 99 % (0.995 quantile) for df = 1..30; the normal's beyond.
+// Student's t at two-sided 99 % (0.995 quantile) for df = 1..30 (df >= 1); the normal's beyond.
 double t_99(std::size_t df) {
   static constexpr double kT[30] = {63.657, 9.925, 5.841, 4.604, 4.032, 3.707, 3.499, 3.355, 3.250, 3.169,
                                     3.106,  3.055, 3.012, 2.977, 2.947, 2.921, 2.898, 2.878, 2.861, 2.845,
                                     2.831,  2.819, 2.807, 2.797, 2.787, 2.779, 2.771, 2.763, 2.756, 2.750};
-  if (df == 0) return std::numeric_limits<double>::infinity();
   return df <= 30 ? kT[df - 1] : 2.576;
 }
 
@@ -208,7 +207,10 @@ void run_dem_validate(const ValidateOptions& o) {
       }
       const MeanSe a = mean_se(ref), b = mean_se(fast), d = mean_se(paired);
       const double diff = b.mean - a.mean;
-      const double bound = o.small ? t_99(idx.size() - 1) * d.se : a.se;
+      // One pick has no paired scatter to judge by (t is infinite there): no bound.
+      const double bound = !o.small ? a.se
+                           : idx.size() > 1 ? t_99(idx.size() - 1) * d.se
+                                            : std::numeric_limits<double>::infinity();
       const double tol = kProportion[q] ? std::max(bound, 1.0 / static_cast<double>(idx.size())) : bound;
       // Rounding slack: equal means are within even a zero standard error.
       const bool ok = std::fabs(diff) <= tol + 1e-12 * std::max(1.0, std::fabs(a.mean));
